@@ -10,8 +10,9 @@ else L consecutive skills of c steps (-> D_s).
 Speed: the walkers are an index array and a step is ``transitions[s, a]``; the
 policies do not change during a batch, so their action probabilities at every
 (state, direction) pair come from one forward per update and the time loop only
-does numpy look-ups (:func:`collect`). phi is likewise evaluated once on every
-state and indexed.
+does numpy look-ups (:func:`collect`); a batch of random walks only (``p_rw = 1``)
+skips that forward, since mu ignores the policies. phi is likewise evaluated once
+on every state and indexed.
 """
 from __future__ import annotations
 
@@ -163,6 +164,8 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
     omega = agent.omega
     boredom_weight = cfg.boredom_weight * cfg.boredom_scale  # beta' of eq. (6), see ERLConfig.boredom_scale
     traj_index = np.arange(L)[:, None] * c + np.arange(c + 1)[None, :]  # [L, c+1]: skill k's steps
+    D = cfg.num_directions
+    uniform_tables = np.full((env.n_states, D), 1.0 / D), np.full((env.n_states, D, 4), 0.25)
 
     coverage = CoverageTracker(env)
     snap_at = snapshot_points(cfg.num_updates, cfg.num_snapshots)
@@ -191,7 +194,10 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
         is_rw = rng.random(N) < cfg.p_rw
 
         # --- collect (Algorithm 1, lines 4-14): the policies at every input, then a numpy time loop
-        probs_hi, probs_low = agent.policy_tables()  # [n, |Omega|], [n, |Omega|, 4]
+        if is_rw.all():  # only random walks this batch (always when p_rw = 1): mu needs no policy
+            probs_hi, probs_low = uniform_tables
+        else:
+            probs_hi, probs_low = agent.policy_tables()  # [n, |Omega|], [n, |Omega|, 4]
         clock("tables")
         batch = collect(env.transitions, starts, is_rw, probs_hi, probs_low, c, L, rng)
         clock("collect")

@@ -53,6 +53,27 @@ def test_batched_collect_matches_a_loop_over_walkers():
             assert batch.states[i, t + 1] == s
 
 
+def test_random_walkers_do_not_depend_on_the_policies():
+    # train() skips the policy tables when every walker runs mu: this is why that is exact
+    env = GridWorld.from_name("umaze")
+    rng = np.random.default_rng(2)
+    tables = [(rng.dirichlet(np.ones(8), size=env.n_states), rng.dirichlet(np.ones(4), size=(env.n_states, 8)))
+              for _ in range(2)]
+    starts, all_rw = rng.integers(0, env.n_states, 5), np.ones(5, bool)
+    a, b = (collect(env.transitions, starts, all_rw, hi, low, 5, 3, np.random.default_rng(0)) for hi, low in tables)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.actions, b.actions)
+
+
+def test_only_random_walks_never_evaluate_the_policies(monkeypatch):
+    from erl_lite.agent import HierarchicalAgent
+
+    def fail(self):
+        raise AssertionError("policy tables evaluated with p_rw = 1")
+    monkeypatch.setattr(HierarchicalAgent, "policy_tables", fail)
+    out = train(smoke(p_rw=1.0, boredom_weight=0.0), progress=False)
+    assert np.isfinite(out["embedding"]).all()
+
+
 def test_snapshot_points():
     assert snapshot_points(4000, 10).tolist() == list(range(400, 4001, 400))
     assert snapshot_points(2, 2).tolist() == [1, 2]

@@ -253,7 +253,13 @@ def make_gym_env(**kwargs):
 
     gym.register_envs(gymnasium_robotics)
     kwargs.setdefault("include_cfrc_ext_in_observation", False)
-    return gym.make(ENV_ID, **kwargs)
+    env = gym.make(ENV_ID, **kwargs)
+    # gymnasium-robotics writes the maze's MJCF to a new file in the temp directory on every
+    # make and never deletes it; the model is loaded by now, so remove it.
+    xml = getattr(env.unwrapped, "tmp_xml_file_path", None)
+    if xml is not None and os.path.isfile(xml):
+        os.remove(xml)
+    return env
 
 
 class BatchedAnts:
