@@ -77,22 +77,30 @@ def collect(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndarray, prob
         The :class:`Batch`.
     """
     c, L, N = skill_length, num_skills, len(starts)
-    K, D = c * L, probs_hi.shape[1]
+    K, D, n = c * L, probs_hi.shape[1], transitions.shape[0]
     cdf_hi = np.cumsum(probs_hi, -1)
     cdf_low = np.cumsum(probs_low, -1).reshape(-1, 4)  # row s * D + delta
     cdf_hi[:, -1] = cdf_low[:, -1] = 1.0
     u_hi, u_low = rng.random((L, N)), rng.random((K, N))
     mu_actions = rng.integers(0, 4, size=(K, N))
-    states = np.empty((N, K + 1), dtype=np.int64)
+    # A walker is tracked by its row s * D + delta, which a move maps to the next row (delta kept
+    # within a skill), and a move is drawn as sample(cdf_low[row], u) without the last column:
+    # u < 1 = cdf[:, -1], so it never counts. Fewer numpy calls per step, the same draws.
+    next_row = ((transitions * D)[:, None, :] + np.arange(D)[None, :, None]).reshape(n * D, 4)
+    cdf3 = np.ascontiguousarray(cdf_low[:, :3])
+    u3 = u_low[:, :, None]
+    rows = np.empty((K + 1, N), dtype=np.int64)
     dirs = np.empty((N, L), dtype=np.int64)
-    actions = np.empty((N, K), dtype=np.int64)
-    s = states[:, 0] = starts
-    for t in range(K):
-        if t % c == 0:
-            delta = dirs[:, t // c] = sample(cdf_hi[s], u_hi[t // c])
-        a = np.where(is_rw, mu_actions[t], sample(cdf_low[s * D + delta], u_low[t]))
-        actions[:, t] = a
-        s = states[:, t + 1] = transitions[s, a]
+    actions = np.empty((K, N), dtype=np.int64)
+    s = starts
+    for k in range(L):
+        delta = dirs[:, k] = sample(cdf_hi[s], u_hi[k])
+        row = rows[k * c] = s * D + delta
+        for t in range(k * c, (k + 1) * c):
+            a = actions[t] = np.where(is_rw, mu_actions[t], (cdf3[row] < u3[t]).sum(1))
+            row = rows[t + 1] = next_row[row, a]
+        s = row // D
+    states, actions = np.ascontiguousarray((rows // D).T), np.ascontiguousarray(actions.T)
     return Batch(states, dirs, actions, is_rw)
 
 
