@@ -7,9 +7,8 @@ call the same code. Every run comes from :func:`erl_lite.experiments.get_runs`:
 * Figure 3 uses the default runs ``spec("erl", maze, seed=s)``, seeds 0, 1, 2 on
   the three mazes (shared with the evaluation chapters);
 * Figure 9 uses ``boredom_weight=0`` in the non-uniform prior, Figure 10 in the
-  uniform prior, with :data:`ABLATION_SEEDS` (Figure 9: 3 seeds on the U-maze, 1 on
-  the others; Figure 10: 1 per maze, to fit the book's time budget); both compare
-  with the default runs.
+  uniform prior, with :data:`ABLATION_SEEDS` (3 seeds on the U-maze, 1 on the
+  others, to fit the book's time budget); both compare with the default runs.
 
 Each function returns ``(figure, data)``; ``data`` holds, per maze and seed, the
 snapshot updates, the dynamics rank and the reach at each snapshot, and the
@@ -28,10 +27,10 @@ from .metrics import dynamics_rank
 
 MAZES = ("umaze", "tmaze", "fourrooms")
 SEEDS = (0, 1, 2)
-# The ablations' seeds per prior and maze, to fit the book's time on 2 cores: Figure 9 (non-uniform)
-# 3 seeds on the U-maze, where its claim is tested, and 1 on the others; Figure 10 (uniform) 1 per maze.
-ABLATION_SEEDS = {"nonuniform": {"umaze": (0, 1, 2), "tmaze": (0,), "fourrooms": (0,)},
-                  "uniform": {"umaze": (0,), "tmaze": (0,), "fourrooms": (0,)}}
+# The ablations: 3 seeds on the U-maze, 1 on the others (both priors), for the book's time on 2 cores.
+# Not fewer on the U-maze: without boredom in the uniform prior its seeds differ (book budget: dynamics
+# rank 0.999, 0.57, 0.79 for seeds 0, 1, 2), so one seed would decide Figure 10's verdict by chance.
+ABLATION_SEEDS = {"umaze": (0, 1, 2), "tmaze": (0,), "fourrooms": (0,)}
 PRIORS = ("nonuniform", "uniform")
 
 
@@ -45,7 +44,7 @@ def ablation_specs(budget: str | None = None, prior: str | None = None) -> list[
     """The beta' = 0 runs of Appendix A (one prior, or both when ``prior`` is None)."""
     priors = PRIORS if prior is None else (prior,)
     return [spec("erl", m, prior=p, seed=s, budget=budget, boredom_weight=0.0)
-            for p in priors for m in MAZES for s in ABLATION_SEEDS[p][m]]
+            for p in priors for m in MAZES for s in ABLATION_SEEDS[m]]
 
 
 def chapter_specs(budget: str | None = None) -> list[dict]:
@@ -255,7 +254,7 @@ def _ablation_figure(prior: str, budget: str | None, name: str):
     ax_rank.legend(fontsize=7, loc="lower right", ncol=2)
     fig.suptitle(f"{name}: representations learned without the boredom term ($\\beta' = 0$), {prior_words}",
                  y=0.99)
-    data = {"prior": prior, "seeds": {m: list(ABLATION_SEEDS[prior][m]) for m in MAZES},
+    data = {"prior": prior, "seeds": {m: list(ABLATION_SEEDS[m]) for m in MAZES},
             "summary": _summary(ablation, default),
             "ablation": {m: {s: snapshot_table(r, GridWorld.from_name(m)) for s, r in ablation[m].items()}
                          for m in MAZES}}

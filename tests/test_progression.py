@@ -75,7 +75,7 @@ def test_specs_are_the_shared_runs():
     specs = progression.progression_specs("smoke")
     assert specs[0] == spec("erl", "umaze", seed=0, budget="smoke") and len(specs) == 9
     ab = progression.ablation_specs("smoke")
-    assert len(ab) == sum(len(s) for p in progression.PRIORS for s in progression.ABLATION_SEEDS[p].values())
+    assert len(ab) == 2 * sum(len(s) for s in progression.ABLATION_SEEDS.values())
     assert all(s["boredom_weight"] == 0.0 for s in ab)
 
 
