@@ -27,6 +27,13 @@ def test_presets_are_appendix_b():
     assert (u.beta, u.boredom_weight, u.dim, u.lr, u.entropy_hi, u.entropy_low) == (0.2, 2.0, 2, 1e-3, 0.3, 0.1)
     assert u.num_updates == 7000  # 700 epochs x 10 updates
     assert erl_preset("umaze", "smoke").num_updates < erl_preset("umaze", "book").num_updates
+    assert all(erl_preset(m, "paper").num_updates == 7000 for m in ("umaze", "tmaze", "fourrooms"))
+
+
+def test_book_budget_lengths_per_maze():
+    assert erl_preset("umaze", "book").num_updates == erl_preset("fourrooms", "book").num_updates == 4000
+    assert erl_preset("tmaze", "book").num_updates == 6000  # config.BOOK_UPDATES_BY_MAZE
+    assert erl_preset("tmaze", "smoke").num_updates == erl_preset("umaze", "smoke").num_updates
 
 
 def test_preset_for_a_layout_file(tmp_path):
