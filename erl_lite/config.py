@@ -182,10 +182,10 @@ MAZE_PRESETS = {
 HORIZON_FACTOR = 2
 # Updates of Algorithm 1 per budget (paper: 700 epochs x 10 updates).
 BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
-# Book-budget exceptions per maze. T-maze seed 1 unfolds its second branch late: dynamics rank 0.86
-# (random pairs 0.78) at 4000 updates, 0.92 (0.87) at 5000, 0.97 (0.94) at 6000, 0.99 at 7000;
+# Exceptions per budget and maze. Book: T-maze seed 1 unfolds its second branch late: dynamics rank
+# 0.86 (random pairs 0.78) at 4000 updates, 0.92 (0.87) at 5000, 0.97 (0.94) at 6000, 0.99 at 7000;
 # a T-maze update costs about 0.8 of a U-maze one, so 6000 of them take about as long as 4000.
-BOOK_UPDATES_BY_MAZE = {"tmaze": 6000}
+BUDGET_UPDATES_BY_MAZE = {"book": {"tmaze": 6000}}
 # Lap-rep's gradient updates per budget: at the book budget it converges by ~1000 updates under the
 # uniform prior (alignment 0.998 from 1000 to 4000), so 2000 suffice and the book's 45 runs cost half.
 LAPREP_BUDGET_UPDATES = {"smoke": 4, "book": 2000, "paper": 7000}
@@ -202,7 +202,7 @@ def erl_preset(env: str = "umaze", budget: str | None = None, **overrides) -> ER
     """Our default config for ``env`` at ``budget`` (the paper's, but for :data:`DEPARTURES`), with ``overrides``."""
     budget = get_budget(budget)
     base = _paper_maze_preset(env)
-    updates = BOOK_UPDATES_BY_MAZE.get(env, BUDGET_UPDATES[budget]) if budget == "book" else BUDGET_UPDATES[budget]
+    updates = BUDGET_UPDATES_BY_MAZE.get(budget, {}).get(env, BUDGET_UPDATES[budget])
     base.update(env=env, num_updates=updates, horizon=HORIZON_FACTOR * base["horizon"])
     if budget == "smoke":
         base.update(num_snapshots=2, log_every=1)
@@ -316,7 +316,8 @@ DEPARTURES = {
     },
 }
 SETTING_REASONS = {
-    "num_updates": "training length of the budget (the paper: 700 epochs x 10 updates; book: 4000, T-maze 6000)",
+    "num_updates": "training length of the budget (the paper: 700 epochs x 10 updates; BUDGET_UPDATES, "
+                   "BUDGET_UPDATES_BY_MAZE)",
     "num_snapshots": "snapshots saved for the figures (not a training setting)",
     "log_every": "logging interval (not a training setting)",
 }

@@ -103,8 +103,7 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
         cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))  # checks every spec first
     missing = [(s, cfg) for s, cfg in zip(specs, cfgs) if not store.has(cfg, kind=s["method"])]
     # longest first (by updates, then steps per update), so that the last workers finish together
-    missing.sort(key=lambda m: (m[1].num_updates, getattr(m[1], "num_walkers", 1) * getattr(m[1], "horizon", 1)),
-                 reverse=True)
+    missing.sort(key=lambda m: (m[1].num_updates, m[1].num_walkers * m[1].horizon), reverse=True)
     missing = [s for s, _ in missing]
     if processes is None:  # smoke runs take less time than starting a worker process
         processes = 1 if all(s.get("budget") == "smoke" for s in missing) else default_processes()
