@@ -34,20 +34,48 @@ def cmd_maze(args) -> int:
 
 
 METHODS = ("erl", "laprep")
+ENVS = (*MAP_NAMES, "pointmaze", "antmaze")
+
+
+def git_commit() -> tuple[str | None, bool]:
+    """(``git rev-parse HEAD`` of the package's repository or None, whether the package has uncommitted changes)."""
+    import subprocess
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=here).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(here)], capture_output=True,
+                               text=True, check=True, cwd=here).stdout.strip() != ""
+        return head, dirty
+    except (OSError, subprocess.CalledProcessError):
+        return None, False
+
+
+def machine() -> dict:
+    import os
+    import platform
+
+    return dict(platform=platform.platform(), processor=platform.machine(), cores=os.cpu_count(),
+                python=platform.python_version())
 
 
 def cmd_train(args) -> int:
-    """Train a representation and write the five result files into --out."""
+    """Train a representation and write the five result files into --out.
+
+    An ERL run checkpoints into ``--out`` (``checkpoint.pt``) and writes its files there at every
+    checkpoint, so an interrupted run shows where it got to; the same command resumes it.
+    ``provenance.json`` records every segment (command, commit, machine, wall time, updates).
+    """
     import json
     import time
+    from datetime import datetime, timezone
     from pathlib import Path
 
     from . import config as C
-    from .runs import save_result
+    from .runs import save_result, write_json
 
-    if args.env == "antmaze" and args.layout is None:  # MuJoCo AntMaze (Section 4.2): its own trainer
-        from .antmaze_erl import cmd_train as cmd_train_antmaze
-        return cmd_train_antmaze(args)
     # --- resolve and check everything before anything is written
     if (args.env is None) == (args.layout is None):
         raise ValueError("give exactly one of --env NAME or --layout FILE")
@@ -57,9 +85,11 @@ def cmd_train(args) -> int:
         GridWorld.from_file(args.layout)  # a bad map fails here, with its own message
         env = str(Path(args.layout).resolve())
     else:
-        if args.env not in MAP_NAMES:
-            raise ValueError(f"unknown maze {args.env!r}; known mazes: {', '.join(MAP_NAMES)}")
+        if args.env not in ENVS:
+            raise ValueError(f"unknown maze {args.env!r}; known mazes: {', '.join(ENVS)}")
         env = args.env
+    if args.method != "erl" and env in C.MUJOCO_ENVS:
+        raise ValueError(f"--env {env} trains ERL only, got --method {args.method}")
     budget = C.get_budget(args.budget)
     preset = C.erl_preset if args.method == "erl" else C.laprep_preset
     cfg = preset(env, budget, prior=args.prior, seed=args.seed)
@@ -67,20 +97,48 @@ def cmd_train(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a directory")
+    if args.threads < 1:
+        raise ValueError(f"--threads must be >= 1, got {args.threads}")
 
     # --- train (resuming from DIR/checkpoint.pt if a killed run left one), then write the files
     from .experiments import run_meta, train
 
-    checkpoint = None
+    command = " ".join(["python -m erl_lite", *args.argv])
+    meta = run_meta(args.method, budget, cfg, command)
+    commit, dirty = git_commit()
+    prov_path = out / "provenance.json"
+    checkpoint, kwargs = None, {}
+    segments = []
     if args.method == "erl":
         out.mkdir(parents=True, exist_ok=True)
         checkpoint = out / "checkpoint.pt"
+        if checkpoint.is_file() and prov_path.is_file():
+            segments = json.loads(prov_path.read_text()).get("segments", [])
+        kwargs = dict(threads=args.threads, checkpoint_every=args.checkpoint_every)
+    first = segments[-1]["updates_to"] if segments else 0
+    segment = dict(command=command, git_commit=commit, uncommitted_package_changes=dirty,
+                   started_utc=datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), machine=machine(),
+                   threads=args.threads, updates_from=first, updates_to=first, wall_s=0.0, status="running")
     t0 = time.perf_counter()
-    result = train(args.method, cfg, progress=not args.quiet, checkpoint=checkpoint)
-    wall = time.perf_counter() - t0
-    result["metrics"] = {**result["metrics"], "wall_s": result["metrics"].get("wall_s", wall)}
-    meta = run_meta(args.method, budget, cfg, " ".join(["python -m erl_lite", *sys.argv[1:]]))
+
+    def provenance(status: str, updates: int) -> dict:
+        segment.update(updates_to=updates, wall_s=time.perf_counter() - t0, status=status)
+        return dict(segments=[*segments, segment], num_updates=cfg.num_updates, continue_with=command,
+                    note="run the command in continue_with from the repository root to continue from "
+                         "checkpoint.pt (it resumes exactly where the last segment stopped)")
+
+    def on_checkpoint(partial: dict) -> None:
+        updates = partial["history"][-1]["update"] if partial["history"] else 0
+        save_result(partial, out, meta)
+        write_json(prov_path, provenance(f"in progress: {updates} of {cfg.num_updates} updates", updates))
+
+    if args.method == "erl":
+        kwargs["on_checkpoint"] = on_checkpoint
+    result = train(args.method, cfg, progress=not args.quiet, checkpoint=checkpoint, **kwargs)
+    result["metrics"] = {**result["metrics"], "wall_s": result["metrics"].get("wall_s", time.perf_counter() - t0)}
     save_result(result, out, meta)
+    if args.method == "erl":
+        write_json(prov_path, provenance("finished", cfg.num_updates))
     print(json.dumps({k: v for k, v in result["metrics"].items() if not isinstance(v, (list, dict))}))
     print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))} to {out}")
     return 0
@@ -118,7 +176,7 @@ def cmd_figure(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m erl_lite",
-        description="Exploration-Driven Representation Learning (Erraqabi et al.) on gridworlds.",
+        description="Exploration-Driven Representation Learning (Erraqabi et al.) on gridworlds and MuJoCo mazes.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     maze = sub.add_parser("maze", help="print a maze, its size and the furthest BFS distance from s0")
@@ -129,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     train = sub.add_parser("train", help="train a representation (ERL or Lap-rep) and write its files")
     train.add_argument("--method", choices=METHODS, default="erl", help="erl (Algorithm 1) or laprep (Wu et al. 2019)")
     where = train.add_mutually_exclusive_group()
-    where.add_argument("--env", help=f"a built-in maze: {', '.join(MAP_NAMES)}")
+    where.add_argument("--env", help=f"a built-in maze: {', '.join(ENVS)} (the last two in MuJoCo, ERL only)")
     where.add_argument("--layout", metavar="FILE", help="an ASCII map file")
     train.add_argument("--prior", choices=("nonuniform", "uniform"), default="nonuniform")
     train.add_argument("--seed", type=int, default=0)
@@ -140,6 +198,10 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, metavar="DIR",
                        help="directory for config.json, embedding.npy, snapshots.npz, history.json, metrics.json")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--threads", type=int, default=1,
+                       help="threads that step the MuJoCo walkers (the result does not depend on it)")
+    train.add_argument("--checkpoint-every", type=int, default=200, metavar="N",
+                       help="updates between checkpoints (and partial result files) of an ERL run")
     train.set_defaults(func=cmd_train)
 
     figure = sub.add_parser("figure", help="make paper figures (PNG + the data behind them as JSON)")
@@ -155,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     if args.command is None:
         parser.print_help()
         return 0

@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from .losses import safe_norm
-from .networks import MLP, directions
+from .networks import MLP, DenseMLP, directions
 
 
 def low_level_rewards(phi_s: torch.Tensor, phi_sp1: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
@@ -132,28 +132,18 @@ class HierarchicalAgent(nn.Module):
         """
         return softmax(self.pi_hi.table().numpy()), softmax(self.pi_low.table(self.omega).numpy())
 
-    def loss(self, states: torch.Tensor, dirs: torch.Tensor, actions: torch.Tensor,
-             r_low: torch.Tensor, r_hi: torch.Tensor, entropy_hi: float, entropy_low: float,
-             value_coef: float = 0.5) -> tuple[torch.Tensor, dict]:
-        """A2C-MC loss of both levels on B high-level trajectories of L skills of c steps.
+    def low_terms(self, states: torch.Tensor, dirs: torch.Tensor, actions: torch.Tensor):
+        """pi_low's log-probability, entropy and baseline at every step of B trajectories.
 
-        The networks are evaluated once per distinct input (state, or state and
-        direction) of the batch and the results indexed, which is the same loss
-        as one forward per visited step.
+        The networks are evaluated once per distinct (state, direction) pair of the batch and
+        the results indexed, which is the same as one forward per visited step.
 
         Args:
-            states: [B, L*c + 1] long states visited.
-            dirs: [B, L] long directions chosen by pi_hi.
-            actions: [B, L*c] long moves chosen by pi_low.
-            r_low: [B, L*c] skill rewards eq. (2).
-            r_hi: [B, L] direction returns eq. (3).
-            entropy_hi, entropy_low: entropy coefficients (0.3 and 0.1 in the paper).
-            value_coef: weight of the baselines' squared error.
+            states: [B, L*c + 1] long states visited; dirs: [B, L] directions; actions: [B, L*c] moves.
         Returns:
-            (scalar loss, dict of floats: entropy_hi, entropy_low, value_loss_hi, value_loss_low).
+            (logp [B*K] of the moves taken, entropy [B*K], V_low(s_t, delta)[t] [B*K]).
         """
         B, c, L, D = states.shape[0], self.c, self.L, self.num_directions
-        # --- low level: every step of every skill, gamma = 1 within the skill
         s_t = states[:, :-1].reshape(-1)  # [B*K]
         d_t = dirs.repeat_interleave(c, 1).reshape(-1)  # [B*K]
         uniq, inverse = torch.unique(s_t * D + d_t, return_inverse=True)
@@ -162,20 +152,108 @@ class HierarchicalAgent(nn.Module):
         entropy = -(logp.exp() * logp).sum(-1)  # [U]
         step = torch.arange(L * c).remainder(c).repeat(B)  # index of each step within its skill
         v_low = self.v_low(u_s, u_delta)[inverse, step]  # [B*K]: V(s_t, delta)[t]
-        g_low = mc_returns(r_low.reshape(B * L, c), 1.0).reshape(-1)
-        pl_low, vl_low, ent_low = a2c_terms(logp[inverse, actions.reshape(-1)], entropy[inverse],
-                                            g_low, v_low)
-        # --- high level: every direction gets the return eq. (3)
+        return logp[inverse, actions.reshape(-1)], entropy[inverse], v_low
+
+    def hi_terms(self, states: torch.Tensor, dirs: torch.Tensor):
+        """pi_hi's log-probability, entropy and baseline where each of the L skills started.
+
+        Returns:
+            (logp [B*L] of the directions taken, entropy [B*L], V_hi(s_k)[k] [B*L]).
+        """
+        B, c, L = states.shape[0], self.c, self.L
         s_hi = states[:, :-1:c].reshape(-1)  # [B*L]
         uniq, inverse = torch.unique(s_hi, return_inverse=True)
         logp = torch.log_softmax(self.pi_hi(uniq), -1)  # [U, |Omega|]
         entropy = -(logp.exp() * logp).sum(-1)
         k = torch.arange(L).repeat(B)  # index of each skill within its trajectory
         v_hi = self.v_hi(uniq)[inverse, k]  # V(s_k)[k]
-        pl_hi, vl_hi, ent_hi = a2c_terms(logp[inverse, dirs.reshape(-1)], entropy[inverse],
-                                         r_hi.reshape(-1), v_hi)
-        loss = (pl_low - entropy_low * ent_low + value_coef * vl_low
-                + pl_hi - entropy_hi * ent_hi + value_coef * vl_hi)
-        info = dict(entropy_hi=ent_hi.item(), entropy_low=ent_low.item(),
-                    value_loss_hi=vl_hi.item(), value_loss_low=vl_low.item())
-        return loss, info
+        return logp[inverse, dirs.reshape(-1)], entropy[inverse], v_hi
+
+    def loss(self, states, dirs, actions, r_low, r_hi, entropy_hi, entropy_low, value_coef=0.5):
+        """:func:`a2c_loss` with the visited states as both levels' inputs."""
+        return a2c_loss(self, states, states, dirs, actions, r_low, r_hi, entropy_hi, entropy_low, value_coef)
+
+
+def a2c_loss(agent, hi_in, low_in, dirs: torch.Tensor, actions: torch.Tensor, r_low: torch.Tensor,
+             r_hi: torch.Tensor, entropy_hi: float, entropy_low: float,
+             value_coef: float = 0.5) -> tuple[torch.Tensor, dict]:
+    """A2C-MC loss of both levels on B high-level trajectories of L skills of c steps
+    (Algorithm 1, line 15), for any agent with ``low_terms`` and ``hi_terms``.
+
+    Args:
+        agent: :class:`HierarchicalAgent` or :class:`ContinuousAgent`.
+        hi_in, low_in: what pi_hi and pi_low read at the B*(K+1) visited states ([B, K+1] long
+            states, or [B, K+1, F] features).
+        dirs: [B, L] long directions chosen by pi_hi; actions: [B, L*c] (or [B, L*c, H]) long.
+        r_low: [B, L*c] skill rewards eq. (2); r_hi: [B, L] direction returns eq. (3).
+        entropy_hi, entropy_low: entropy coefficients (0.3 and 0.1 in the paper).
+        value_coef: weight of the baselines' squared error.
+    Returns:
+        (scalar loss, dict of floats: entropy_hi, entropy_low, value_loss_hi, value_loss_low).
+    """
+    B, c, L = dirs.shape[0], agent.c, agent.L
+    # --- low level: every step of every skill, gamma = 1 within the skill
+    logp, entropy, v_low = agent.low_terms(low_in, dirs, actions)
+    g_low = mc_returns(r_low.reshape(B * L, c), 1.0).reshape(-1)
+    pl_low, vl_low, ent_low = a2c_terms(logp, entropy, g_low, v_low)
+    # --- high level: every direction gets the return eq. (3)
+    logp, entropy, v_hi = agent.hi_terms(hi_in, dirs)
+    pl_hi, vl_hi, ent_hi = a2c_terms(logp, entropy, r_hi.reshape(-1), v_hi)
+    loss = (pl_low - entropy_low * ent_low + value_coef * vl_low
+            + pl_hi - entropy_hi * ent_hi + value_coef * vl_hi)
+    info = dict(entropy_hi=ent_hi.item(), entropy_low=ent_low.item(),
+                value_loss_hi=vl_hi.item(), value_loss_low=vl_low.item())
+    return loss, info
+
+
+class ContinuousAgent(nn.Module):
+    """(pi_hi, pi_low) with baselines on real-valued inputs (the MuJoCo mazes, Appendix B.2).
+
+    pi_low has ``num_heads`` softmax heads of ``num_values`` values, one per action dimension
+    (8 x 5 for the ant, 2 x 5 for the point); its log-probability is the sum over heads.
+
+    Args:
+        hi_inp, low_inp: sizes of pi_hi's and pi_low's inputs (pi_low also reads delta).
+        skill_length, num_skills: c and L; num_directions: |Omega|; dim: d.
+    """
+
+    def __init__(self, hi_inp: int, low_inp: int, skill_length: int, num_skills: int,
+                 num_directions: int = 8, hidden: int = 128, generator: torch.Generator | None = None,
+                 dim: int = 2, num_heads: int = 8, num_values: int = 5):
+        super().__init__()
+        self.c, self.L, self.H, self.V = skill_length, num_skills, num_heads, num_values
+        self.register_buffer("omega", torch.as_tensor(directions(num_directions, dim)))
+        self.pi_hi = DenseMLP(hi_inp, num_directions, hidden, generator)
+        self.v_hi = DenseMLP(hi_inp, num_skills, hidden, generator)
+        self.pi_low = DenseMLP(low_inp + dim, num_heads * num_values, hidden, generator)
+        self.v_low = DenseMLP(low_inp + dim, skill_length, hidden, generator)
+
+    @torch.no_grad()
+    def probs_hi(self, hi_in: torch.Tensor) -> np.ndarray:
+        """[N, |Omega|] pi_hi(. | s) for [N, hi_inp] inputs (float64 numpy)."""
+        return softmax(self.pi_hi(hi_in).numpy())
+
+    @torch.no_grad()
+    def probs_low(self, low_in: torch.Tensor, delta: torch.Tensor) -> np.ndarray:
+        """[N, H, V] pi_low(. | s, delta) for [N, low_inp] inputs and [N, d] directions."""
+        return softmax(self.pi_low(torch.cat([low_in, delta], -1)).view(-1, self.H, self.V).numpy())
+
+    def low_terms(self, low_in: torch.Tensor, dirs: torch.Tensor, actions: torch.Tensor):
+        """As :meth:`HierarchicalAgent.low_terms`; low_in [B, K+1, F], actions [B, K, H]."""
+        B, K = actions.shape[:2]
+        delta = self.omega[dirs.repeat_interleave(self.c, 1)].reshape(B * K, -1)
+        x = torch.cat([low_in[:, :-1].reshape(B * K, -1), delta], -1)
+        logp_all = torch.log_softmax(self.pi_low(x).view(-1, self.H, self.V), -1)  # [BK, H, V]
+        logp = logp_all.gather(-1, actions.reshape(B * K, self.H, 1))[..., 0].sum(-1)
+        entropy = -(logp_all.exp() * logp_all).sum((-1, -2))
+        step = torch.arange(K).remainder(self.c).repeat(B)
+        return logp, entropy, self.v_low(x)[torch.arange(B * K), step]
+
+    def hi_terms(self, hi_in: torch.Tensor, dirs: torch.Tensor):
+        """As :meth:`HierarchicalAgent.hi_terms`; hi_in [B, K+1, F]."""
+        B, L = dirs.shape
+        h = hi_in[:, :-1:self.c].reshape(B * L, -1)
+        logp = torch.log_softmax(self.pi_hi(h), -1)
+        entropy = -(logp.exp() * logp).sum(-1)
+        v_hi = self.v_hi(h)[torch.arange(B * L), torch.arange(L).repeat(B)]
+        return logp.gather(-1, dirs.reshape(-1, 1))[:, 0], entropy, v_hi

@@ -34,7 +34,7 @@ class ERLConfig:
     """Algorithm 1 (Exploration-driven representation learning), Appendix B.1."""
 
     env: str = "umaze"
-    """maze name (umaze, tmaze, fourrooms), or the path of an ASCII layout file"""
+    """maze name (umaze, tmaze, fourrooms, or pointmaze, antmaze with MujocoERLConfig), or an ASCII layout file"""
     prior: str = "nonuniform"
     """start-state prior: nonuniform (s0 and p_reset) or uniform"""
     p_reset: float = 0.3
@@ -89,20 +89,20 @@ class ERLConfig:
     """seed of every random generator of the run"""
 
     def __post_init__(self):
-        _check_choice(self, "prior", ("uniform", "nonuniform"))
-        _check_choice(self, "boredom_norm", ("l2", "sq"))
+        check_choice(self, "prior", ("uniform", "nonuniform"))
+        check_choice(self, "boredom_norm", ("l2", "sq"))
         for name in ("p_reset", "p_rw"):
-            _check_probability(self, name)
+            check_probability(self, name)
         if self.p_reset == 0.0:
             raise ValueError("p_reset must be > 0 (the paper keeps the two priors distinct)")
         for name in ("horizon", "skill_length", "num_walkers", "dim", "hidden",
                      "num_directions", "num_updates", "num_snapshots", "log_every"):
-            _check_positive_int(self, name)
+            check_positive_int(self, name)
         if self.skill_length > self.horizon:
             raise ValueError(f"skill_length (c={self.skill_length}) must be <= horizon (K={self.horizon})")
         for name in ("beta", "boredom_weight", "lr", "entropy_hi", "entropy_low",
                      "hi_reward_scale", "value_coef", "boredom_scale"):
-            _check_non_negative(self, name)
+            check_non_negative(self, name)
         if self.lr == 0:
             raise ValueError("lr must be > 0")
 
@@ -156,16 +156,16 @@ class LapRepConfig:
     """seed of every random generator of the run"""
 
     def __post_init__(self):
-        _check_choice(self, "prior", ("uniform", "nonuniform"))
-        _check_probability(self, "p_reset")
+        check_choice(self, "prior", ("uniform", "nonuniform"))
+        check_probability(self, "p_reset")
         if self.p_reset == 0.0:
             raise ValueError("p_reset must be > 0 (the paper keeps the two priors distinct)")
-        _check_probability(self, "discount")
+        check_probability(self, "discount")
         for name in ("horizon", "num_walkers", "dim", "hidden", "num_updates",
                      "num_snapshots", "log_every", "batch_size", "buffer_batches"):
-            _check_positive_int(self, name)
+            check_positive_int(self, name)
         for name in ("beta", "lr"):
-            _check_non_negative(self, name)
+            check_non_negative(self, name)
 
 
 # Appendix B.1.1, per maze.
@@ -200,6 +200,8 @@ def layout_preset(furthest: int) -> dict:
 
 def erl_preset(env: str = "umaze", budget: str | None = None, **overrides) -> ERLConfig:
     """Our default config for ``env`` at ``budget`` (the paper's, but for :data:`DEPARTURES`), with ``overrides``."""
+    if env in MUJOCO_ENVS:
+        return mujoco_preset(env, budget, **overrides)
     budget = get_budget(budget)
     base = _paper_maze_preset(env)
     updates = BUDGET_UPDATES_BY_MAZE.get(budget, {}).get(env, BUDGET_UPDATES[budget])
@@ -263,24 +265,24 @@ def _furthest(env: str) -> int:
     return int(grid.distances(grid.start).max())
 
 
-def _check_choice(cfg, name, choices):
+def check_choice(cfg, name, choices):
     if getattr(cfg, name) not in choices:
         raise ValueError(f"{name} must be one of {', '.join(choices)}, got {getattr(cfg, name)!r}")
 
 
-def _check_probability(cfg, name):
+def check_probability(cfg, name):
     value = getattr(cfg, name)
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"{name} is a probability and must be in [0, 1], got {value}")
 
 
-def _check_positive_int(cfg, name):
+def check_positive_int(cfg, name):
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
 
 
-def _check_non_negative(cfg, name):
+def check_non_negative(cfg, name):
     value = getattr(cfg, name)
     if not value >= 0:  # also rejects NaN
         raise ValueError(f"{name} must be >= 0, got {value}")
@@ -325,6 +327,8 @@ SETTING_REASONS = {
 
 def paper_config(cfg):
     """The paper's config for the same maze, prior and seed as ``cfg`` (Appendix B)."""
+    if isinstance(cfg, MujocoERLConfig):
+        return _paper_mujoco(cfg)
     preset = erl_preset if isinstance(cfg, ERLConfig) else laprep_preset
     paper = _package_default(cfg, preset)
     values = {k: v for k, (v, _) in DEPARTURES[type(cfg).__name__].items() if v is not None}
@@ -349,140 +353,114 @@ def deviations(cfg) -> list[dict]:
             known = DEPARTURES[type(cfg).__name__].get(f.name)
             if known is not None and used == getattr(default, f.name):
                 why = known[1]
+            elif isinstance(cfg, MujocoERLConfig) and cfg.num_walkers == MUJOCO_SMOKE["num_walkers"] \
+                    and f.name in MUJOCO_SMOKE and used == MUJOCO_SMOKE[f.name]:
+                why = MUJOCO_SMOKE_REASON
+            elif isinstance(cfg, MujocoERLConfig) and f.name in MUJOCO_SETTING_REASONS \
+                    and (f.name == "grid_spacing" or used == getattr(default, f.name)):
+                why = MUJOCO_SETTING_REASONS[f.name]
             else:
                 why = SETTING_REASONS.get(f.name, "set by the caller (--set or an argument)")
             out.append({"field": f.name, "paper": ref, "used": used, "why": why})
     return out
 
 
-# --- AntMaze (Section 4.2, Appendix B.2) ------------------------------------------------------
+# --- MuJoCo mazes (Section 4.2, Appendix B.2) -----------------------------------------------
+
+MUJOCO_ENVS = ("pointmaze", "antmaze")
+
 
 @dataclass(frozen=True)
-class AntERLConfig:
-    """Algorithm 1 on AntMaze (Appendix B.2): MuJoCo ant, 8 x 5 discrete torques, phi of positions."""
+class MujocoERLConfig(ERLConfig):
+    """Algorithm 1 in a MuJoCo maze: the fields of :class:`ERLConfig` (defaults of Appendix B.2,
+    the AntMaze) and what a continuous body adds: the inputs of the networks, the 5-value
+    discretisation of each action dimension, the healthy range and the evaluation grid."""
 
-    prior: str = "nonuniform"
-    """start-state prior: nonuniform (s0 and p_reset) or uniform (anywhere in the free space)"""
+    env: str = "antmaze"
+    """pointmaze or antmaze"""
     p_reset: float = 0.2
-    """probability that an ant is sent back to s0 before a batch of K steps"""
+    """probability that a walker is sent back to s0 before a batch of K steps"""
     p_rw: float = 0.3
     """probability that a batch is a random walk rather than skills"""
     horizon: int = 500
-    """K: control steps per batch (20 Hz, so 25 s of simulated time)"""
+    """K: control steps per batch (the ant: 20 Hz, so 25 s of simulated time)"""
     skill_length: int = 100
     """c: control steps of one skill; L = ceil(K / c) skills per batch"""
-    num_walkers: int = 32
-    """N: ants collected per update"""
-    dim: int = 2
-    """d: dimension of the representation"""
-    hidden: int = 128
-    """width of the two hidden tanh layers of every network"""
-    num_directions: int = 8
-    """|Omega|: unit directions the high-level policy chooses from"""
-    beta: float = 0.2
-    """weight of the repulsive term of eq. (4)"""
     boredom_weight: float = 5.0
     """beta': weight of the boredom term eq. (5) in eq. (6)"""
-    # Departure (as ERLConfig): squared steps; the l2 steps of eq. (5) are 1-homogeneous in phi's scale.
-    boredom_norm: str = "sq"
-    """eq. (5) step length: sq (squared, default) or l2 (as written in the paper)"""
-    # Departure (as ERLConfig): beta' x 0.1. Eq. (5) sums c = 100 squared steps against eq. (4)'s mean over
-    # steps: at equal step sizes beta' = 5 weighs it 500x the attraction; the factor brings that to 50x.
-    boredom_scale: float = 0.1
-    """factor on beta' in eq. (6) (paper: 1): the weight used is boredom_weight * boredom_scale"""
-    lr: float = 1e-3
-    """RMSprop learning rate of every network"""
     entropy_hi: float = 0.15
     """entropy coefficient of pi_hi"""
-    entropy_low: float = 0.1
-    """entropy coefficient of pi_low (on the sum of the 8 heads' entropies)"""
-    # Departure (as ERLConfig): eq. (3) is small next to the entropy bonus of pi_hi.
-    hi_reward_scale: float = 3.0
-    """factor on the pi_hi return eq. (3) (paper: 1)"""
-    value_coef: float = 0.5
-    """weight of the baselines' squared error in the A2C loss (not given in the paper)"""
-    phi_input: str = "xy"
-    """input of phi and pi_hi: xy (torso position, Figure 6) or full (position and the 27-dim observation)"""
     num_updates: int = 10000
     """updates of Algorithm 1 (paper: 1000 epochs x 10 updates)"""
-    num_snapshots: int = 10
-    """phi on the position grid saved at regular points of training"""
     log_every: int = 10
     """updates between two rows of the training history"""
+    phi_input: str = "xy"
+    """input of phi and pi_hi: xy (the position, Figure 6) or full (the position and the body's observation)"""
+    low_input: str = "state"
+    """input of pi_low besides delta: state (position and observation, as the gridworld's one-hot state) or
+    proprio (the observation only, without the position)"""
+    action_scale: float = 1.0
+    """the 5 values of each action dimension span this fraction of the actuator's range (paper: 1)"""
+    healthy_z_max: float = 1.0
+    """the ant is unhealthy (reset to s0) above this torso height (m); Ant-v5's range is [0.2, 1.0]"""
+    fall_penalty: float = 0.0
+    """skill reward of the step on which the walker became unhealthy and was reset (eq. (2) has none)"""
     grid_spacing: float = 0.5
     """spacing (m) of the grid of positions phi is evaluated on (Figure 6)"""
-    seed: int = 0
-    """seed of every random generator of the run"""
 
     def __post_init__(self):
-        _check_choice(self, "prior", ("uniform", "nonuniform"))
-        _check_choice(self, "boredom_norm", ("l2", "sq"))
-        _check_choice(self, "phi_input", ("xy", "full"))
-        for name in ("p_reset", "p_rw"):
-            _check_probability(self, name)
-        if self.p_reset == 0.0:
-            raise ValueError("p_reset must be > 0 (the paper keeps the two priors distinct)")
-        for name in ("horizon", "skill_length", "num_walkers", "dim", "hidden",
-                     "num_directions", "num_updates", "num_snapshots", "log_every"):
-            _check_positive_int(self, name)
-        if self.skill_length > self.horizon:
-            raise ValueError(f"skill_length (c={self.skill_length}) must be <= horizon (K={self.horizon})")
-        for name in ("beta", "boredom_weight", "lr", "entropy_hi", "entropy_low",
-                     "hi_reward_scale", "value_coef", "boredom_scale", "grid_spacing"):
-            _check_non_negative(self, name)
-        if self.lr == 0 or self.grid_spacing == 0:
-            raise ValueError("lr and grid_spacing must be > 0")
-
-    @property
-    def num_skills(self) -> int:
-        """L = ceil(K / c): skills per high-level trajectory."""
-        return math.ceil(self.horizon / self.skill_length)
+        super().__post_init__()
+        check_choice(self, "env", MUJOCO_ENVS)
+        check_choice(self, "phi_input", ("xy", "full"))
+        check_choice(self, "low_input", ("state", "proprio"))
+        for name in ("grid_spacing", "action_scale", "fall_penalty", "healthy_z_max"):
+            check_non_negative(self, name)
+        if self.grid_spacing == 0 or self.action_scale == 0:
+            raise ValueError("grid_spacing and action_scale must be > 0")
+        if self.action_scale > 1:
+            raise ValueError(f"action_scale must be in (0, 1], got {self.action_scale}")
 
 
-# Updates of Algorithm 1 on AntMaze per budget (paper: 1000 epochs x 10 updates). One update at the
-# paper's N = 32, K = 500 is 16000 control steps (80000 MuJoCo steps), ~10-16 s on one shared core.
-ANT_BUDGET_UPDATES = {"smoke": 2, "book": 8, "paper": 10000}
-# smoke: a few ants for a few steps, to run the whole pipeline in seconds (not a training setting)
-ANT_SMOKE = dict(num_walkers=4, horizon=20, skill_length=10, num_snapshots=2, log_every=1, grid_spacing=1.0)
+# Appendix B.2 (AntMaze); PointMaze is not in the paper: its K, c and grid are chosen for its
+# geometry (1 m cells, 6 m from s0 to the far end, at most 5 cm per step): a skill of c = 20 steps
+# goes at most one cell, K = 200 is about twice the steps a straight run to the far end takes
+# (like the gridworlds' HORIZON_FACTOR), and random walks of K steps reach ~1 m (the first turn)
+MUJOCO_PRESETS = {
+    "antmaze": dict(),
+    "pointmaze": dict(horizon=200, skill_length=20, grid_spacing=0.125),
+}
+# smoke: a few walkers for a few steps, to run the whole pipeline in seconds (not a training setting)
+MUJOCO_SMOKE = dict(num_walkers=4, horizon=20, skill_length=10, num_snapshots=2, log_every=1, grid_spacing=1.0)
+BUDGET_UPDATES_BY_MAZE["smoke"] = {"antmaze": 2, "pointmaze": 2}
+# AntMaze book budget: one update at N = 32, K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s
+BUDGET_UPDATES_BY_MAZE["book"].update(antmaze=8, pointmaze=1500)
+BUDGET_UPDATES_BY_MAZE["paper"] = {"antmaze": 10000, "pointmaze": 10000}
+MUJOCO_SMOKE_REASON = "smoke budget: a tiny run of the whole pipeline (not a training setting)"
 
-DEPARTURES["AntERLConfig"] = {
-    "boredom_norm": ("l2", "as ERLConfig: eq. (5)'s l2 steps are 1-homogeneous in phi's scale and collapse phi; "
-                           "squared steps leave a finite equilibrium"),
-    "boredom_scale": (1.0, "as ERLConfig (measured on the gridworlds, not re-tuned on AntMaze: an update costs "
-                           "~10 s); eq. (5) sums c = 100 squared steps, so at equal step sizes beta' = 5 weighs "
-                           "it c x beta' = 500 times eq. (4)'s attraction (50 times with the factor 0.1)"),
-    "hi_reward_scale": (1.0, "as ERLConfig: eq. (3) is small next to pi_hi's entropy bonus"),
+DEPARTURES["MujocoERLConfig"] = {
+    "boredom_norm": DEPARTURES["ERLConfig"]["boredom_norm"],
+    "boredom_scale": (1.0, "as on the gridworlds (not re-tuned here); eq. (5) sums c squared steps, so at equal "
+                           "step sizes beta' = 5 and c = 100 weigh it 500 times eq. (4)'s attraction (50 with 0.1)"),
+    "hi_reward_scale": DEPARTURES["ERLConfig"]["hi_reward_scale"],
+}
+MUJOCO_SETTING_REASONS = {
+    "horizon": "PointMaze is not in the paper: K chosen for its geometry (MUJOCO_PRESETS)",
+    "skill_length": "PointMaze is not in the paper: c chosen for its geometry (MUJOCO_PRESETS)",
+    "grid_spacing": "the evaluation grid of Figure 6 (not a training setting)",
 }
 
 
-def ant_erl_preset(budget: str | None = None, **overrides) -> AntERLConfig:
-    """Appendix B.2's AntMaze config at ``budget``, with ``overrides`` applied (checked)."""
+def mujoco_preset(env: str = "antmaze", budget: str | None = None, **overrides) -> MujocoERLConfig:
+    """Appendix B.2's config for ``env`` (``pointmaze``: :data:`MUJOCO_PRESETS`) at ``budget``, with ``overrides``."""
     budget = get_budget(budget)
-    base = dict(num_updates=ANT_BUDGET_UPDATES[budget])
+    if env not in MUJOCO_PRESETS:
+        raise ValueError(f"unknown MuJoCo maze {env!r}; known: {', '.join(MUJOCO_ENVS)}")
+    base = dict(MUJOCO_PRESETS[env], env=env, num_updates=BUDGET_UPDATES_BY_MAZE[budget][env])
     if budget == "smoke":
-        base.update(ANT_SMOKE)
-    return replace(AntERLConfig(**base), **overrides)
+        base.update(MUJOCO_SMOKE)
+    return replace(MujocoERLConfig(**base), **overrides)
 
 
-def ant_deviations(cfg: AntERLConfig) -> list[dict]:
-    """Every field where ``cfg`` differs from Appendix B.2: [{field, paper, used, why}]."""
-    paper = replace(AntERLConfig(prior=cfg.prior, seed=cfg.seed),
-                    **{k: v for k, (v, _) in DEPARTURES["AntERLConfig"].items()})
-    default = AntERLConfig()
-    out = []
-    for f in fields(cfg):
-        used, ref = getattr(cfg, f.name), getattr(paper, f.name)
-        if used != ref:
-            known = DEPARTURES["AntERLConfig"].get(f.name)
-            if known is not None and used == getattr(default, f.name):
-                why = known[1]
-            elif f.name == "num_updates":
-                why = "training length of the budget (the paper: 1000 epochs x 10 updates)"
-            elif f.name == "grid_spacing":
-                why = "the evaluation grid of Figure 6 (not a training setting)"
-            elif f.name in ANT_SMOKE:
-                why = SETTING_REASONS.get(f.name, "smoke budget: a tiny run of the whole pipeline")
-            else:
-                why = SETTING_REASONS.get(f.name, "set by the caller (--set or an argument)")
-            out.append({"field": f.name, "paper": ref, "used": used, "why": why})
-    return out
+def _paper_mujoco(cfg: MujocoERLConfig) -> MujocoERLConfig:
+    paper = MujocoERLConfig(env=cfg.env, prior=cfg.prior, seed=cfg.seed)  # Appendix B.2
+    return replace(paper, **{k: v for k, (v, _) in DEPARTURES["MujocoERLConfig"].items() if v is not None})

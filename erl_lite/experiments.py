@@ -32,6 +32,8 @@ def make_config(method: str, env: str, prior: str = "nonuniform", seed: int = 0,
     """The resolved config of a run: the per-maze preset at ``budget``, then ``overrides``."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; known methods: {', '.join(METHODS)}")
+    if method != "erl" and env in C.MUJOCO_ENVS:
+        raise ValueError(f"--env {env} trains ERL only, got --method {method}")
     preset = C.erl_preset if method == "erl" else C.laprep_preset
     return preset(env, C.get_budget(budget), prior=prior, seed=seed, **overrides)
 
@@ -45,17 +47,19 @@ def spec(method: str, env: str, prior: str = "nonuniform", seed: int = 0,
 def run_meta(method: str, budget: str, cfg, command: str | None = None) -> dict:
     """What ``config.json`` holds: method, budget, the full config, its deviations, provenance."""
     return {
-        "method": method, "budget": budget, "config": C.to_dict(cfg), "deviations": C.deviations(cfg),
+        "method": method, "env": cfg.env, "budget": budget, "config": C.to_dict(cfg), "deviations": C.deviations(cfg),
         "command": command, "machine": f"{platform.machine()}, {platform.system()}, "
                                        f"python {platform.python_version()}, {os.cpu_count()} cores",
     }
 
 
-def train(method: str, cfg, progress: bool = True, checkpoint=None) -> dict:
-    """Train ``cfg`` with ``method``'s trainer and return its result dict."""
+def train(method: str, cfg, progress: bool = True, checkpoint=None, **kwargs) -> dict:
+    """Train ``cfg`` with ``method``'s trainer and return its result dict (``kwargs``: :func:`erl_lite.erl.train`'s)."""
     if method == "erl":
         from .erl import train as train_erl
-        return train_erl(cfg, progress=progress, checkpoint=checkpoint)
+        return train_erl(cfg, progress=progress, checkpoint=checkpoint, **kwargs)
+    if isinstance(cfg, C.MujocoERLConfig):
+        raise ValueError(f"--env {cfg.env} trains ERL only, got --method {method}")
     from .laprep import train as train_laprep
     return train_laprep(cfg, progress=progress)
 
@@ -122,3 +126,21 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
         s = dict(s)
         out.append(get_run(s.pop("method"), s.pop("env"), progress=False, store=store, **s))
     return out
+
+
+STORED_ANTMAZE_RUN = "results/antmaze/erl-nonuniform-s0"
+
+
+def stored_antmaze_run() -> dict | None:
+    """The long AntMaze run committed under :data:`STORED_ANTMAZE_RUN` (with its ``provenance``),
+    or None outside a checkout of the repository (an installed package does not carry it)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / STORED_ANTMAZE_RUN
+    if not (path / "metrics.json").is_file():
+        return None
+    result = load_result(path)
+    if (path / "provenance.json").is_file():
+        result["provenance"] = json.loads((path / "provenance.json").read_text())
+    return result

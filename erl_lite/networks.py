@@ -129,6 +129,24 @@ def directions(num_directions: int = 8, dim: int = 2) -> np.ndarray:
     return omega
 
 
+class DenseMLP(nn.Module):
+    """Appendix B network on a real-valued input: ``x -> hidden tanh -> hidden tanh -> out``.
+
+    Args:
+        inp: input size (the MuJoCo mazes' positions and observations); out, hidden, generator as :class:`MLP`.
+    """
+
+    def __init__(self, inp: int, out: int, hidden: int = 128, generator: torch.Generator | None = None):
+        super().__init__()
+        generator = torch.Generator().manual_seed(0) if generator is None else generator
+        layer = lambda i, o: init_linear(nn.utils.skip_init(nn.Linear, i, o), generator)  # noqa: E731
+        self.net = nn.Sequential(layer(inp, hidden), nn.Tanh(), layer(hidden, hidden), nn.Tanh(), layer(hidden, out))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """[B, inp] -> [B, out]."""
+        return self.net(x)
+
+
 class Representation(MLP):
     """phi: S -> R^d, the representation network (linear output of size d)."""
 

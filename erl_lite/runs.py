@@ -104,23 +104,30 @@ def write_json(path: str | os.PathLike, obj) -> None:
 
 # --- the files of a training run (the contract of `python -m erl_lite train`) ---
 RESULT_FILES = ("config.json", "embedding.npy", "snapshots.npz", "history.json", "metrics.json")
+MUJOCO_RESULT_FILES = ("config.json", "embedding_grid.npz", "snapshots.npz", "history.json", "metrics.json")
 
 
 def save_result(result: dict, out: str | os.PathLike, config: dict) -> None:
-    """Write a training result into ``out``: the five files of :data:`RESULT_FILES`.
+    """Write a training result into ``out``: the five files of :data:`RESULT_FILES`
+    (a MuJoCo maze's result, with ``grid_xy``: :data:`MUJOCO_RESULT_FILES`).
 
     Args:
-        result: dict from a ``train`` function with ``embedding`` [n_states, d],
-            ``snapshot_updates`` [S], ``snapshots`` [S, n_states, d], ``history``
-            (list of dicts) and ``metrics`` (dict).
+        result: dict from a ``train`` function with ``embedding`` [n_states, d] (or [M, d] on
+            ``grid_xy`` [M, 2]), ``snapshot_updates`` [S], ``snapshots`` [S, n_states or M, d],
+            ``history`` (list of dicts), ``metrics`` (dict) and, for a MuJoCo maze,
+            ``trajectories`` [N, K+1, 2] of the last batch.
         config: what ``config.json`` holds (the resolved config and its deviations).
-    Every file is written atomically.
+    Every file is written atomically. ``embedding_grid.npz`` holds ``xy`` [M, 2] and ``phi`` [M, d].
     """
-    save_files(out, config, result["history"], result["metrics"], {
-        "embedding.npy": np.asarray(result["embedding"], np.float32),
-        "snapshots.npz": dict(updates=np.asarray(result["snapshot_updates"], np.int64),
-                              embeddings=np.asarray(result["snapshots"], np.float32)),
-    })
+    snaps = dict(updates=np.asarray(result["snapshot_updates"], np.int64),
+                 embeddings=np.asarray(result["snapshots"], np.float32))
+    if "grid_xy" in result:
+        snaps["trajectories"] = np.asarray(result["trajectories"], np.float16)
+        arrays = {"embedding_grid.npz": dict(xy=np.asarray(result["grid_xy"], np.float32),
+                                             phi=np.asarray(result["embedding"], np.float32))}
+    else:
+        arrays = {"embedding.npy": np.asarray(result["embedding"], np.float32)}
+    save_files(out, config, result["history"], result["metrics"], {**arrays, "snapshots.npz": snaps})
 
 
 def save_files(out: str | os.PathLike, config: dict, history: list, metrics: dict, arrays: dict) -> None:
@@ -146,16 +153,19 @@ def save_files(out: str | os.PathLike, config: dict, history: list, metrics: dic
 def load_result(path: str | os.PathLike) -> dict:
     """Read back what :func:`save_result` wrote (the same keys, plus ``config``)."""
     path = Path(path)
+    out = {"config": json.loads((path / "config.json").read_text()),
+           "history": json.loads((path / "history.json").read_text()),
+           "metrics": json.loads((path / "metrics.json").read_text())}
     with np.load(path / "snapshots.npz") as snaps:
-        updates, embeddings = snaps["updates"], snaps["embeddings"]
-    return {
-        "config": json.loads((path / "config.json").read_text()),
-        "embedding": np.load(path / "embedding.npy"),
-        "snapshot_updates": updates,
-        "snapshots": embeddings,
-        "history": json.loads((path / "history.json").read_text()),
-        "metrics": json.loads((path / "metrics.json").read_text()),
-    }
+        out.update(snapshot_updates=snaps["updates"], snapshots=snaps["embeddings"])
+        if "trajectories" in snaps:
+            out["trajectories"] = snaps["trajectories"].astype(np.float32)
+    if (path / "embedding_grid.npz").is_file():
+        with np.load(path / "embedding_grid.npz") as grid:
+            out.update(grid_xy=grid["xy"], embedding=grid["phi"])
+    else:
+        out["embedding"] = np.load(path / "embedding.npy")
+    return out
 
 
 def _atomic_save(path: Path, save: Callable) -> None:

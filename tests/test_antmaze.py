@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from erl_lite import antmaze_erl
+from erl_lite import erl
 from erl_lite.__main__ import main
-from erl_lite.config import AntERLConfig, ant_erl_preset
+from erl_lite.config import MujocoERLConfig, erl_preset
+from erl_lite.runs import MUJOCO_RESULT_FILES, load_result
 from erl_lite.envs.antmaze import (AntMazeTask, BatchedAnts, MazeGeometry, action_values, apply_prior,
                                    make_gym_env)
 
@@ -116,41 +117,41 @@ def test_smoke_train_writes_every_file(tmp_path):
     out = tmp_path / "ant"
     assert main(["train", "--method", "erl", "--env", "antmaze", "--budget", "smoke", "--seed", "2",
                  "--out", str(out), "--quiet"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == sorted(antmaze_erl.ANT_RESULT_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*MUJOCO_RESULT_FILES, "provenance.json"])
     with np.load(out / "embedding_grid.npz") as g:
         xy, phi = g["xy"], g["phi"]
     assert xy.ndim == 2 and xy.shape[1] == 2 and phi.shape == (len(xy), 2) and np.isfinite(phi).all()
     assert AntMazeTask().geometry.is_free(xy).all()
-    result = antmaze_erl.load_result(out)
+    result = load_result(out)
     assert result["snapshots"].shape[1:] == (len(xy), 2)
     cfg = json.loads((out / "config.json").read_text())
-    assert cfg["env"] == "antmaze" and cfg["config"]["type"] == "AntERLConfig" and cfg["config"]["seed"] == 2
+    assert cfg["env"] == "antmaze" and cfg["config"]["type"] == "MujocoERLConfig" and cfg["config"]["seed"] == 2
     assert {"boredom_scale", "num_walkers"} <= {d["field"] for d in cfg["deviations"]}
     for row in result["history"]:
-        assert {"update", "env_steps", "reach", "coverage", "ant_resets", "dynamics_rank", "wall_s"} <= set(row)
+        assert {"update", "env_steps", "reach", "coverage", "resets", "dynamics_rank", "wall_s"} <= set(row)
         assert 0 <= row["coverage"] <= 1 and row["reach"] >= 0
     assert -1 <= result["metrics"]["dynamics_rank"] <= 1
 
 
 def test_same_seed_same_result():
-    cfg = ant_erl_preset("smoke", seed=5)
-    a, b = antmaze_erl.train(cfg, progress=False), antmaze_erl.train(cfg, progress=False)
+    cfg = erl_preset("antmaze", "smoke", seed=5)
+    a, b = erl.train(cfg, progress=False), erl.train(cfg, progress=False)
     np.testing.assert_array_equal(a["embedding"], b["embedding"])
     np.testing.assert_array_equal(a["trajectories"], b["trajectories"])
-    c = antmaze_erl.train(ant_erl_preset("smoke", seed=6), progress=False)
+    c = erl.train(erl_preset("antmaze", "smoke", seed=6), progress=False)
     assert not np.array_equal(a["embedding"], c["embedding"])
 
 
 def test_full_observation_phi_and_uniform_prior():
-    result = antmaze_erl.train(ant_erl_preset("smoke", phi_input="full", prior="uniform"), progress=False)
+    result = erl.train(erl_preset("antmaze", "smoke", phi_input="full", prior="uniform"), progress=False)
     assert result["embedding"].shape[1] == 2 and np.isfinite(result["embedding"]).all()
 
 
 def test_nan_loss_stops_with_runtime_error(monkeypatch):
-    monkeypatch.setattr(antmaze_erl, "representation_loss",
+    monkeypatch.setattr(erl, "representation_loss",
                         lambda *a, **k: torch.tensor(float("nan"), requires_grad=True))
     with pytest.raises(RuntimeError, match="representation loss is nan"):
-        antmaze_erl.train(ant_erl_preset("smoke", p_rw=1.0), progress=False)
+        erl.train(erl_preset("antmaze", "smoke", p_rw=1.0), progress=False)
 
 
 @pytest.mark.parametrize("extra, message", [
@@ -167,7 +168,7 @@ def test_errors_exit_2(extra, message, tmp_path, capsys):
 
 
 def test_config_defaults_are_appendix_b2():
-    cfg = AntERLConfig()
+    cfg = MujocoERLConfig()
     assert (cfg.dim, cfg.beta, cfg.boredom_weight, cfg.skill_length, cfg.num_skills, cfg.num_walkers,
             cfg.p_rw, cfg.p_reset, cfg.horizon, cfg.entropy_hi, cfg.entropy_low) == \
         (2, 0.2, 5.0, 100, 5, 32, 0.3, 0.2, 500, 0.15, 0.1)

@@ -14,7 +14,8 @@ def test_smoke_run_writes_every_file(method, tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "--method", method, "--env", "tmaze", "--budget", "smoke",
                  "--seed", "1", "--set", "dim=3", "--out", str(out), "--quiet"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == sorted(RESULT_FILES)
+    extra = ["provenance.json"] if method == "erl" else []  # ERL runs checkpoint, so they record segments
+    assert sorted(p.name for p in out.iterdir()) == sorted([*RESULT_FILES, *extra])
     env = GridWorld.from_name("tmaze")
     result = load_result(out)
     emb = np.load(out / "embedding.npy")

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from ..agent import mc_returns, softmax
-from ..config import _check_choice, _check_non_negative, _check_positive_int, get_budget, replace
+from ..config import check_choice, check_non_negative, check_positive_int, get_budget, replace
 from ..envs.gridworld import MAP_NAMES, GridWorld
 from ..networks import one_torch_thread
 
@@ -81,13 +81,13 @@ class EvalConfig:
     """seed of the agent's weights and of every episode"""
 
     def __post_init__(self):
-        _check_choice(self, "agent", ("lfa", "control"))
-        _check_choice(self, "normalize", ("standardize", "none"))
-        _check_choice(self, "start", ("uniform", "s0"))
+        check_choice(self, "agent", ("lfa", "control"))
+        check_choice(self, "normalize", ("standardize", "none"))
+        check_choice(self, "start", ("uniform", "s0"))
         for name in ("episode_length", "num_episodes", "num_batches", "hidden"):
-            _check_positive_int(self, name)
+            check_positive_int(self, name)
         for name in ("entropy_coef", "value_coef", "lr"):
-            _check_non_negative(self, name)
+            check_non_negative(self, name)
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
         if len(self.goal) != 2:

@@ -18,10 +18,10 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from .config import get_budget
-from .runs import to_plain
+from ..config import get_budget
+from ..runs import to_plain
 
-FIGURE_MODULES: tuple[str, ...] = ("erl_lite.progression", "erl_lite.evaluate.figures")  # each registers its figures
+FIGURE_MODULES: tuple[str, ...] = ("erl_lite.progression", "erl_lite.evaluate.figures", "erl_lite.figures.fig6")  # each registers its figures
 FIGURES: dict[str, tuple[Callable, str]] = {}
 
 

@@ -1,0 +1,86 @@
+"""PointMaze (Section 4.2's maze with a simpler body): a point mass in gymnasium-robotics' U.
+
+gymnasium-robotics' ``PointMaze_UMaze-v3`` is the same ``U_MAZE`` map as the
+AntMaze with 1 m cells: a ball of radius 0.1 m on two slide joints, no gravity, a
+2-dim force action in [-1, 1] (gear 100), velocities clipped to [-5, 5] m/s
+before every step, ``dt = 0.01`` s and one MuJoCo step per control step. Its
+observation is (x, y, vx, vy).
+
+* :class:`PointMazeTask`: s0 at the centre of cell (1, 1), the goal at (3, 1),
+  6 m apart along the corridor.
+* :class:`BatchedPoints`: N points on that model; a control step is
+  ``PointEnv.step`` without gymnasium (clip the velocity, ``mj_forward``, set the
+  control, ``mj_step``), checked against the gymnasium-robotics env in
+  ``tests/test_pointmaze.py``. A point is never unhealthy (only a non-finite
+  state resets it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .mujoco_maze import U_MAZE, BatchedMaze, MazeGeometry, MazeTask, remove_generated_xml
+
+ENV_ID = "PointMaze_UMaze-v3"
+MAZE_SIZE_SCALING = 1.0  # metres per cell (PointMazeEnv passes maze_size_scaling=1)
+MAX_SPEED = 5.0  # PointEnv._clip_velocity
+OBS_DIM = 2  # what pi_low reads besides the position: the velocity (vx, vy)
+
+
+@dataclass(frozen=True)
+class PointMazeTask(MazeTask):
+    """The PointMaze experiment: a 1 m-cell U, s0 at cell (1, 1), the goal at (3, 1)."""
+
+    geometry: MazeGeometry = field(default_factory=lambda: MazeGeometry(U_MAZE, MAZE_SIZE_SCALING))
+    goal_radius: float = 0.25
+    uniform_margin: float = 0.15
+    """uniform prior: positions at least this far (m) from walls (the ball's radius is 0.1 m)"""
+
+
+def make_gym_env(**kwargs):
+    """gymnasium-robotics' ``PointMaze_UMaze-v3``."""
+    import gymnasium as gym
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    env = gym.make(ENV_ID, **kwargs)
+    remove_generated_xml(env)
+    return env
+
+
+class BatchedPoints(BatchedMaze):
+    """N point masses in the PointMaze, stepped together on one MuJoCo model.
+
+    Args:
+        num_points: N.
+        task: start and goal.
+        num_threads: threads that step the points (the result does not depend on it).
+        action_scale: the 5 force values span ``action_scale`` x [-1, 1].
+    """
+
+    obs_dim = OBS_DIM
+
+    def __init__(self, num_points: int, task: PointMazeTask | None = None, num_threads: int = 1,
+                 action_scale: float = 1.0):
+        self.task = PointMazeTask() if task is None else task
+        env = make_gym_env()
+        point = env.unwrapped.point_env
+        self.model = point.model
+        self.init_qpos, self.init_qvel = point.init_qpos.copy(), point.init_qvel.copy()
+        self.frame_skip = point.frame_skip
+        self.ctrl_low, self.ctrl_high = point.action_space.low.astype(float), point.action_space.high.astype(float)
+        env.close()
+        self._setup(num_points, num_threads, action_scale)
+
+    def _step_one(self, d: mujoco.MjData, ctrl: np.ndarray) -> None:
+        """``PointEnv.step``: clip the action and the velocity (``set_state``), then step."""
+        np.clip(d.qvel, -MAX_SPEED, MAX_SPEED, out=d.qvel)
+        mujoco.mj_forward(self.model, d)
+        d.ctrl[:] = np.clip(ctrl, -1.0, 1.0)
+        mujoco.mj_step(self.model, d, self.frame_skip)
+
+    def observation(self) -> np.ndarray:
+        """[N, 2] the velocity (vx, vy) / 5 m/s, in [-1, 1]."""
+        return self._qvel / MAX_SPEED

@@ -1,0 +1,82 @@
+"""Figure 6: positions on a grid over a MuJoCo maze and their images phi, coloured by the
+distance in phi from s0, and that distance against the distance along the corridor.
+
+``python -m erl_lite figure fig6`` draws PointMaze (seed 0 at the budget, trained or
+taken from the run store) and AntMaze (the stored long run under ``results/antmaze``
+when the package sits in a checkout, else the budget's run).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..domains import figure6_ranks
+from . import register
+
+
+def task_of(env: str):
+    """The :class:`~erl_lite.envs.mujoco_maze.MazeTask` of ``pointmaze`` or ``antmaze``."""
+    if env == "antmaze":
+        from ..envs.antmaze import AntMazeTask
+        return AntMazeTask()
+    from ..envs.pointmaze import PointMazeTask
+    return PointMazeTask()
+
+
+def figure6(result: dict, axes, title: str = "", env: str | None = None) -> dict:
+    """Figure 6 on three Axes: grid positions in the maze, their images phi in representation
+    space (both coloured by ``||phi(s) - phi(s0)||``), and that distance against the distance
+    along the corridor from s0 (the truth), with their Spearman rho in the title.
+
+    Args:
+        result: a training result or :func:`erl_lite.runs.load_result` dict (``grid_xy`` [M, 2],
+            ``embedding`` [M, d]).
+        axes: three matplotlib Axes.
+        env: ``pointmaze`` or ``antmaze`` (default: the result's config).
+    Returns:
+        :func:`erl_lite.domains.figure6_ranks`: rho from the s0 end, from the far end, the better.
+    """
+    import matplotlib.pyplot as plt
+
+    from ..envs.mujoco_maze import draw_maze
+
+    env = env or result["config"]["config"]["env"]
+    task = task_of(env)
+    xy, phi = np.asarray(result["grid_xy"]), np.asarray(result["embedding"])
+    s0 = np.linalg.norm(xy - task.s0_xy, axis=1).argmin()  # the grid point nearest s0
+    dist_phi = np.linalg.norm(phi - phi[s0], axis=1)
+    truth = task.corridor.progress(xy)
+    ranks = figure6_ranks(xy, phi, task)
+    ax_maze, ax_phi, ax_rank = axes
+    draw_maze(ax_maze, task)
+    size = 14 if env == "antmaze" else 8
+    sc = ax_maze.scatter(xy[:, 0], xy[:, 1], c=dist_phi, s=size, cmap="viridis", zorder=3)
+    ax_maze.set_title(f"{title}: {len(xy)} positions")
+    ax_phi.scatter(phi[:, 0], phi[:, 1], c=dist_phi, s=size, cmap="viridis")
+    ax_phi.plot(*phi[s0], "o", color="red", ms=7, label=r"$\phi(s_0)$")
+    ax_phi.set_xlabel(r"$\phi_1$"), ax_phi.set_ylabel(r"$\phi_2$"), ax_phi.legend(loc="best")
+    ax_phi.set_title("their images in representation space")
+    plt.colorbar(sc, ax=ax_phi, label=r"$\|\phi(s) - \phi(s_0)\|$")
+    ax_rank.scatter(truth, dist_phi, s=6, alpha=0.5)
+    ax_rank.set_xlabel("distance along the corridor from $s_0$ (m)")
+    ax_rank.set_ylabel(r"$\|\phi(s) - \phi(s_0)\|$")
+    ax_rank.set_title(f"Spearman rho {ranks['s0']:.2f} from $s_0$, {ranks['far_end']:.2f} from the far end")
+    return ranks
+
+
+@register("fig6", "Figure 6: the representation of a continuous maze (PointMaze, AntMaze)")
+def fig6(budget: str):
+    import matplotlib.pyplot as plt
+
+    from ..experiments import get_run, stored_antmaze_run
+
+    results = {"pointmaze": get_run("erl", "pointmaze", seed=0, budget=budget)}
+    ant = stored_antmaze_run()
+    results["antmaze"] = ant if ant is not None else get_run("erl", "antmaze", seed=0, budget=budget)
+    fig, axes = plt.subplots(len(results), 3, figsize=(15, 4.6 * len(results)), squeeze=False)
+    data = {}
+    for row, (env, result) in zip(axes, results.items()):
+        updates = result["config"]["config"]["num_updates"]
+        ranks = figure6(result, row, title=f"{env}, {updates} updates, seed 0", env=env)
+        data[env] = dict(ranks=ranks, updates=updates, xy=result["grid_xy"], phi=result["embedding"])
+    fig.tight_layout()
+    return fig, data
