@@ -401,8 +401,9 @@ class MujocoERLConfig(ERLConfig):
     proprio (the observation only, without the position)"""
     action_scale: float = 1.0
     """the 5 values of each action dimension span this fraction of the actuator's range (paper: 1)"""
-    healthy_z_max: float = 1.0
-    """the ant is unhealthy (reset to s0) above this torso height (m); Ant-v5's range is [0.2, 1.0]"""
+    unhealthy: str = "ant-v5"
+    """when the ant is reset to s0: ant-v5 (torso height outside Ant-v5's [0.2, 1.0] m, or upside down) or
+    fallen (below 0.2 m or upside down: a hop above 1 m is not a fall)"""
     fall_penalty: float = 0.0
     """skill reward of the step on which the walker became unhealthy and was reset (eq. (2) has none)"""
     grid_spacing: float = 0.5
@@ -413,7 +414,8 @@ class MujocoERLConfig(ERLConfig):
         check_choice(self, "env", MUJOCO_ENVS)
         check_choice(self, "phi_input", ("xy", "full"))
         check_choice(self, "low_input", ("state", "proprio"))
-        for name in ("grid_spacing", "action_scale", "fall_penalty", "healthy_z_max"):
+        check_choice(self, "unhealthy", ("ant-v5", "fallen"))
+        for name in ("grid_spacing", "action_scale", "fall_penalty"):
             check_non_negative(self, name)
         if self.grid_spacing == 0 or self.action_scale == 0:
             raise ValueError("grid_spacing and action_scale must be > 0")

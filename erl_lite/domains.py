@@ -27,7 +27,7 @@ from .agent import ContinuousAgent, HierarchicalAgent
 from .config import ERLConfig, MujocoERLConfig
 from .envs.gridworld import MAP_NAMES, GridWorld
 from .envs.priors import make_prior
-from .metrics import CoverageTracker, dynamics_rank, pairwise_rank, reach, spearman
+from .metrics import CoverageTracker, dynamics_rank, pairwise_rank, reach, spearman, spread
 from .networks import DenseMLP, Representation
 
 
@@ -209,7 +209,7 @@ class MujocoDomain:
         self.cfg, self.mm = cfg, mujoco_maze
         if cfg.env == "antmaze":
             from .envs.antmaze import AntMazeTask, BatchedAnts
-            task = AntMazeTask(healthy_z=(0.2, cfg.healthy_z_max))
+            task = AntMazeTask(healthy_z=(0.2, 1.0 if cfg.unhealthy == "ant-v5" else float("inf")))
             self.walkers = BatchedAnts(cfg.num_walkers, task, threads, cfg.action_scale)
         else:
             from .envs.pointmaze import BatchedPoints, PointMazeTask
@@ -319,7 +319,7 @@ class MujocoDomain:
                     reach_max=self.reach_max, coverage=float(self.visited.mean()),
                     resets=int(self.walkers.num_unhealthy), resets_batch=int(self.resets_batch),
                     resets_per_1000=1000.0 * self.resets_batch / steps, prior_resets=self.prior_resets,
-                    phi_spread=float(embedding.std(0).sum()),
+                    phi_spread=spread(embedding),
                     r_low=float(r_low.mean()) if len(r_low) else 0.0)
 
     def postfix(self, row: dict) -> dict:

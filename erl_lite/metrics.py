@@ -9,6 +9,10 @@
 * :func:`laplacian_eigenvectors`, :func:`subspace_alignment`: the exact
   random-walk Laplacian and how much of a learned representation lies in the
   span of its smallest non-constant eigenvectors (rotation-free).
+* :func:`region_eigenvectors`, :func:`relative_change`: the Laplacian of the
+  explored region alone, and how much features move when that region grows
+  (the paper's footnote 1; the contrastive chapter, ``book/02_contrastive``).
+* :func:`spread`: the size of a representation.
 """
 from __future__ import annotations
 
@@ -170,6 +174,49 @@ def subspace_alignment(embedding: np.ndarray, basis: np.ndarray) -> float:
     if total == 0:
         return 0.0
     return float(((basis.T @ F) ** 2).sum() / total)
+
+
+def region_eigenvectors(env: GridWorld, radius: int, k: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Laplacian eigenvectors of the region within ``radius`` BFS steps of s0 (footnote 1).
+
+    The random walk is restricted to the region (a move that would leave it
+    stays in place) and ``L = I - (P + P^T) / 2``.
+
+    Returns:
+        keep: [m] states of the region, ascending.
+        features: [m, k] the k smallest non-constant eigenvectors, ascending, times
+            sqrt(m): orthonormal under the uniform distribution over the region.
+    """
+    keep = np.flatnonzero(env.distances(env.start) <= radius)
+    index = -np.ones(env.n_states, int)
+    index[keep] = np.arange(len(keep))
+    P = np.zeros((len(keep), len(keep)))
+    for a in range(4):  # random walk restricted to the region: moves out of it stay in place
+        nxt = index[env.transitions[keep, a]]
+        P[np.arange(len(keep)), np.where(nxt >= 0, nxt, np.arange(len(keep)))] += 0.25
+    lam, vec = np.linalg.eigh(np.eye(len(keep)) - (P + P.T) / 2)
+    return keep, vec[:, 1:k + 1] * np.sqrt(len(keep))
+
+
+def relative_change(old: np.ndarray, new: np.ndarray) -> float:
+    """Change of features [m, k] from ``old`` to ``new``, up to rotation and reflection, relative to ``old``.
+
+    ``||new R - old||_F / ||old||_F`` with R the orthogonal [k, k] map that brings
+    ``new`` closest to ``old`` (orthogonal Procrustes: ``U V^T`` from the SVD
+    ``new^T old = U S V^T``). Both arrays hold the same m states in the same order.
+    """
+    u, _, vt = np.linalg.svd(new.T @ old)
+    new = new @ (u @ vt)  # best rotation / reflection of the new features onto the old ones
+    return float(np.linalg.norm(new - old) / np.linalg.norm(old))
+
+
+def spread(embedding: np.ndarray) -> float:
+    """Root-mean-square distance of the states' embeddings [n, d] to their mean (the size of phi).
+
+    ``sqrt(mean_s ||phi(s) - mean_t phi(t)||^2)``.
+    """
+    e = np.asarray(embedding, float)
+    return float(np.sqrt(((e - e.mean(0)) ** 2).sum(1).mean()))
 
 
 def _check_embedding(embedding, env: GridWorld) -> np.ndarray:

@@ -23,7 +23,7 @@ from . import plots
 from .envs.gridworld import GridWorld
 from .experiments import get_runs, spec
 from .figures import register
-from .metrics import dynamics_rank
+from .metrics import dynamics_rank, spread
 
 MAZES = ("umaze", "tmaze", "fourrooms")
 SEEDS = (0, 1, 2)
@@ -82,12 +82,6 @@ def snapshot_table(result: dict, env: GridWorld) -> dict:
                 dynamics_rank=[dynamics_rank(e, env) for e in result["snapshots"]],
                 reach=at, furthest=int(env.distances(env.start).max()),
                 embeddings=np.round(np.asarray(result["snapshots"], float), 5).tolist())
-
-
-def spread(embedding: np.ndarray) -> float:
-    """Root-mean-square distance of the states' embeddings to their mean (the size of phi)."""
-    e = np.asarray(embedding, float)
-    return float(np.sqrt(((e - e.mean(0)) ** 2).sum(1).mean()))
 
 
 def final_numbers(result: dict, env: GridWorld) -> dict:

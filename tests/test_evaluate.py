@@ -201,18 +201,85 @@ def test_compare_verdicts():
     assert protocol.compare(curves, "m", "a", "a")["verdict"] == "within"
 
 
-def test_figures_at_smoke_via_cli(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def smoke_figures(tmp_path_factory):
+    """fig4 and fig5 made once at smoke through the CLI: (their output directory, the run store root)."""
     from erl_lite.__main__ import main
 
-    monkeypatch.setenv("ERL_RUN_DIR", str(tmp_path / "runs"))
-    out = tmp_path / "figs"
-    assert main(["figure", "fig4", "fig5", "--budget", "smoke", "--out", str(out)]) == 0
-    for name in ("fig4", "fig5"):
-        assert (out / f"{name}.png").stat().st_size > 10_000
-        payload = json.loads((out / f"{name}.json").read_text())
-        umaze = payload["data"]["umaze"]
-        assert set(umaze["representations"]) == {"erl", "laprep", "laprep-d3", "laprep-uniform"}
-        rep = umaze["representations"]["erl"]
-        assert len(rep["return"]) == len(rep["seeds"]) == 2 and len(rep["return"][0]) == len(rep["episodes"])
-        assert all(0.0 <= r2 <= 1.0 for r2 in rep["r2"])
-        assert umaze["goal_cell"] == list(GOALS["umaze"])
+    root = tmp_path_factory.mktemp("figures")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ERL_RUN_DIR", str(root / "runs"))
+        assert main(["figure", "fig4", "fig5", "--budget", "smoke", "--out", str(root / "figs")]) == 0
+        yield root / "figs", root / "runs"
+
+
+def vstar_closed_form(env, goal, gamma):
+    """V* [n_states] of the goal task on a deterministic grid: gamma^(d(s, goal) - 1), 0 at the goal."""
+    d = env.distances(goal).astype(float)
+    return np.where(d == 0, 0.0, gamma ** (d - 1))
+
+
+def r2_by_hand(features, target):
+    """R^2 of the least-squares fit of target [n] on [features [n, d], 1]."""
+    X = np.column_stack([features, np.ones(len(features))])
+    resid = target - X @ np.linalg.lstsq(X, target, rcond=None)[0]
+    return 1 - (resid ** 2).sum() / ((target - target.mean()) ** 2).sum()
+
+
+def inked_fraction(png):
+    """Fraction of the PNG's pixels that are not white."""
+    from matplotlib.image import imread
+
+    return float((imread(png)[..., :3].min(-1) < 0.95).mean())
+
+
+@pytest.mark.parametrize("name", ["fig4", "fig5"])
+def test_figure_data_at_smoke_via_cli(smoke_figures, name):
+    out, store = smoke_figures
+    assert inked_fraction(out / f"{name}.png") > 0.02
+    payload = json.loads((out / f"{name}.json").read_text())
+    assert payload["figure"] == name and payload["budget"] == "smoke"
+    for maze, data in payload["data"].items():
+        env = GridWorld.from_name(maze)
+        gamma = eval_preset("lfa", maze, "smoke").gamma
+        goal = data["goal"]
+        assert data["goal_cell"] == list(GOALS[maze]) and env.index[GOALS[maze]] == goal
+        vstar = vstar_closed_form(env, goal, gamma)
+        assert data["optimal_return"] == pytest.approx(np.delete(vstar, goal).mean())  # uniform non-goal starts
+        assert set(data["representations"]) == {"erl", "laprep", "laprep-d3", "laprep-uniform"}
+        for rep in data["representations"].values():
+            assert len(rep["return"]) == len(rep["seeds"]) == len(rep["representation_ids"]) == 2
+            for ret, final in zip(rep["return"], rep["final_return"]):
+                assert len(ret) == len(rep["episodes"])
+                k = max(1, round(0.1 * len(ret)))  # the last 10% of the batches
+                assert final == pytest.approx(np.mean(ret[-k:]))
+            keep = np.arange(env.n_states) != goal
+            for rep_id, r2 in zip(rep["representation_ids"], rep["r2"]):
+                emb = np.load(store / rep_id / "embedding.npy")
+                assert r2 == pytest.approx(r2_by_hand(emb[keep], vstar[keep]), abs=1e-9)
+
+
+@pytest.mark.parametrize("name, rows", [("fig4", 2), ("fig5", 1)])
+def test_figure_panels(smoke_figures, monkeypatch, name, rows):
+    from erl_lite import figures
+
+    out, store = smoke_figures
+    monkeypatch.setenv("ERL_RUN_DIR", str(store))  # the curves are stored: this only plots
+    fig, _ = figures.make(name, "smoke")
+    data = json.loads((out / f"{name}.json").read_text())["data"]
+    assert len(fig.axes) == 3 * rows
+    curves = [ax for ax in fig.axes if ax.get_xlabel() == "training episodes"]
+    assert [ax.get_title() for ax in curves] == ["U-maze", "T-maze", "4-rooms"]
+    assert curves[0].get_ylabel() == "episode return"
+    for ax, maze in zip(curves, ("umaze", "tmaze", "fourrooms")):
+        reps = data[maze]["representations"]
+        *means, ceiling = ax.get_lines()  # one line per representation, then E[V*(s0)]
+        assert len(means) == len(reps)
+        for line, rep in zip(means, reps.values()):
+            np.testing.assert_allclose(line.get_ydata(), np.mean(rep["return"], 0))
+        np.testing.assert_allclose(ceiling.get_ydata(), data[maze]["optimal_return"])
+    if rows == 2:  # fig4's bottom row: the mean R^2 of V* per representation
+        for ax, maze in zip(fig.axes[3:], ("umaze", "tmaze", "fourrooms")):
+            heights = [bar.get_height() for bar in ax.patches]
+            assert heights == pytest.approx([np.mean(r["r2"]) for r in data[maze]["representations"].values()])
+            assert ax.get_ylim() == (0, 1)

@@ -28,7 +28,13 @@ def test_moves_walls_and_map_edge():
     assert env.transitions[0].tolist() == [0, 0, 0, 1]  # up: edge, down: wall, left: edge, right
     assert env.transitions[1].tolist() == [1, 2, 0, 1]
     assert env.transitions[2].tolist() == [1, 2, 2, 2]
-    assert (UP, DOWN, LEFT, RIGHT) == (0, 1, 2, 3)
+
+
+def test_each_action_moves_the_way_it_is_named():
+    env = GridWorld.from_ascii("...\n.S.\n...")
+    centre = env.cells[env.start]
+    for action, move in ((UP, [-1, 0]), (DOWN, [1, 0]), (LEFT, [0, -1]), (RIGHT, [0, 1])):
+        assert (env.cells[env.transitions[env.start, action]] - centre).tolist() == move
 
 
 def test_bfs_against_hand_computed_distances():

@@ -3,7 +3,8 @@ import pytest
 
 from erl_lite import (CoverageTracker, GridWorld, dynamics_rank, laplacian_eigenvectors,
                       pairwise_rank, reach, spearman, subspace_alignment, value_iteration, value_r2)
-from erl_lite.metrics import rankdata, random_walk_matrix
+from erl_lite.metrics import (random_walk_matrix, rankdata, region_eigenvectors, relative_change,
+                              spread)
 
 CORRIDOR = "#" * 12 + "\n#S" + "." * 9 + "#\n" + "#" * 12  # 10 cells in a row
 
@@ -95,3 +96,53 @@ def test_subspace_alignment_is_rotation_free():
     assert subspace_alignment(F, vec) == pytest.approx(1.0)
     rng = np.random.default_rng(0)
     assert subspace_alignment(rng.normal(size=(env.n_states, 2)), vec) < 0.1
+
+
+def test_region_of_two_cells_by_hand():
+    # s0 at the left end of a corridor; radius 1 keeps s0 and its neighbour. From s0 only "right"
+    # moves (to state 1); from state 1 only "left" stays in the region. P = [[3/4, 1/4], [1/4, 3/4]],
+    # L = I - P has eigenvalues 0 and 1/2, the second with eigenvector (1, -1) / sqrt(2).
+    env = GridWorld.from_ascii(CORRIDOR)
+    keep, f = region_eigenvectors(env, 1, k=1)
+    assert keep.tolist() == [0, 1]
+    np.testing.assert_allclose(np.abs(f), [[1.0], [1.0]])  # times sqrt(m) = sqrt(2)
+    assert f[0, 0] == pytest.approx(-f[1, 0])
+
+
+def test_region_of_a_corridor_is_a_shorter_corridor():
+    # the first r + 1 cells of a corridor, restricted, are a corridor of m = r + 1 cells:
+    # first non-constant eigenvector cos(pi (i + 1/2) / m), features orthonormal under uniform weights
+    env = GridWorld.from_ascii(CORRIDOR)
+    keep, f = region_eigenvectors(env, 5)
+    m = 6
+    assert keep.tolist() == list(range(m)) and f.shape == (m, 2)
+    np.testing.assert_allclose(f.T @ f / m, np.eye(2), atol=1e-12)
+    cos = np.cos(np.pi * (np.arange(m) + 0.5) / m)
+    assert abs(cos @ f[:, 0]) / (np.linalg.norm(cos) * np.linalg.norm(f[:, 0])) == pytest.approx(1.0)
+
+
+def test_region_of_the_whole_maze_is_the_laplacian():
+    env = GridWorld.from_name("tmaze")
+    keep, f = region_eigenvectors(env, int(env.distances(env.start).max()))
+    _, vec = laplacian_eigenvectors(env, 2)
+    assert keep.tolist() == list(range(env.n_states))
+    np.testing.assert_allclose(np.abs(f), np.abs(vec) * np.sqrt(env.n_states), atol=1e-8)
+
+
+def test_relative_change_by_hand():
+    old = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    # new^T old = I, so no rotation helps: new - old = [[0, 0], [0, 0], [1, 0]], ||old|| = sqrt(2)
+    assert relative_change(old, np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])) == pytest.approx(1 / np.sqrt(2))
+    R = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    assert relative_change(old, old @ R) == pytest.approx(0.0, abs=1e-12)  # a rotation is no change
+    assert relative_change(old, old[:, ::-1]) == pytest.approx(0.0, abs=1e-12)  # nor is a reflection
+    assert relative_change(old, 3 * old @ R) == pytest.approx(2.0)  # a scale is: 3 old - old = 2 old
+
+
+def test_spread_by_hand():
+    assert spread(np.array([[1.0, 0.0], [-1.0, 0.0]])) == pytest.approx(1.0)
+    # mean (1, 1); squared distances 2, 2, 2, 2 + the point at the mean: sqrt(8 / 5)
+    e = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [2.0, 2.0], [1.0, 1.0]])
+    assert spread(e) == pytest.approx(np.sqrt(8 / 5))
+    assert spread(e + 7.0) == pytest.approx(spread(e)) and spread(3 * e) == pytest.approx(3 * spread(e))
+    assert spread(np.ones((4, 3))) == 0.0

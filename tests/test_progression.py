@@ -5,7 +5,7 @@ import pytest
 
 from erl_lite import figures, progression
 from erl_lite.envs.gridworld import GridWorld
-from erl_lite.experiments import spec
+from erl_lite.experiments import get_runs, spec
 
 CORRIDOR = GridWorld.from_ascii("#######\n#S....#\n#######")  # states 0..4, s0 = 0, furthest 4
 
@@ -31,9 +31,7 @@ def test_snapshot_table_by_hand():
     json.dumps(table)  # plain JSON
 
 
-def test_spread_and_final_numbers():
-    e = np.array([[1.0, 0.0], [-1.0, 0.0]])
-    assert progression.spread(e) == pytest.approx(1.0)
+def test_final_numbers_by_hand():
     out = progression.final_numbers(fake_result(), CORRIDOR)
     assert out["reach_fraction"] == 0.75 and out["coverage"] == 0.8
     assert out["spread"] == pytest.approx(np.sqrt(8.0))  # positions 0, 2, 4, 6, 8: rms distance to 4
@@ -84,18 +82,95 @@ def test_figures_are_registered():
     assert {"fig3", "fig9", "fig10"} <= set(names)
 
 
-def test_fig3_and_fig9_at_smoke(tmp_path, monkeypatch):
-    monkeypatch.setenv("ERL_RUN_DIR", str(tmp_path / "runs"))
-    monkeypatch.setenv("ERL_PROCESSES", "1")
-    fig, data = figures.make("fig3", "smoke", out=tmp_path)
-    assert (tmp_path / "fig3.png").stat().st_size > 10000
-    assert set(data) == set(progression.MAZES) and set(data["umaze"]) == {0, 1, 2}
-    row = data["tmaze"][1]
-    assert len(row["updates"]) == len(row["dynamics_rank"]) == len(row["reach"]) == len(row["embeddings"])
-    payload = json.loads((tmp_path / "fig3.json").read_text())
-    assert payload["budget"] == "smoke" and "umaze" in payload["data"]
+def history_at(result, update, key):
+    """The history's ``key`` in the row logged at ``update`` (written by train, not by the figure)."""
+    (value,) = [row[key] for row in result["history"] if row["update"] == update]
+    return value
+
+
+def best_reach_until(result, update):
+    """Furthest reach in the history rows up to ``update``, by a plain loop."""
+    return max([row["reach"] for row in result["history"] if row["update"] <= update], default=0)
+
+
+def inked_fraction(png):
+    """Fraction of the PNG's pixels that are not white."""
+    from matplotlib.image import imread
+
+    return float((imread(png)[..., :3].min(-1) < 0.95).mean())
+
+
+def axes_by_ylabel(fig, word):
+    return [ax for ax in fig.axes if word in ax.get_ylabel()]
+
+
+@pytest.fixture(scope="module")
+def smoke_store(tmp_path_factory):
+    """A run store for the smoke runs of this module, and the default runs {(maze, seed): result}."""
+    root = tmp_path_factory.mktemp("store")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ERL_RUN_DIR", str(root / "runs"))
+        mp.setenv("ERL_PROCESSES", "1")
+        specs = progression.progression_specs("smoke")
+        runs = {(s["env"], s["seed"]): r for s, r in zip(specs, get_runs(specs, progress=False))}
+        yield root, runs
+
+
+def test_fig3_data_follows_the_runs(smoke_store):
+    root, runs = smoke_store
+    fig, data = figures.make("fig3", "smoke", out=root)
+    assert inked_fraction(root / "fig3.png") > 0.02
+    payload = json.loads((root / "fig3.json").read_text())
+    assert payload["budget"] == "smoke" and payload["data"]["umaze"]["0"]["updates"] == data["umaze"][0]["updates"]
+    assert set(data) == set(progression.MAZES) and all(set(data[m]) == {0, 1, 2} for m in data)
+    for (maze, seed), res in runs.items():
+        row = data[maze][seed]
+        assert row["updates"] == res["snapshot_updates"].tolist()
+        assert row["dynamics_rank"] == pytest.approx([history_at(res, u, "dynamics_rank") for u in row["updates"]])
+        assert row["reach"] == [best_reach_until(res, u) for u in row["updates"]]
+        env = GridWorld.from_name(maze)
+        assert row["furthest"] == env.distances(env.start).max()
+        np.testing.assert_allclose(row["embeddings"], res["snapshots"], atol=1e-5)
+
+
+def test_fig3_panels_and_curves(smoke_store):
+    _, runs = smoke_store
+    fig, data = figures.make("fig3", "smoke")
+    # one panel per snapshot of seed 0 on each maze, titled with its update and rank
+    snap_axes = [ax for ax in fig.axes if ax.get_title().startswith("update ")]
+    expected = [f"update {u}\nrank {r:.2f}" for m in progression.MAZES
+                for u, r in zip(data[m][0]["updates"], data[m][0]["dynamics_rank"])]
+    assert [ax.get_title() for ax in snap_axes] == expected
+    assert [ax.get_ylabel().split("\n")[0] for ax in snap_axes if ax.get_ylabel()] == \
+        ["U-maze", "T-maze", "4-rooms"]
+    # the two curves: one line per maze, the mean over seeds 0, 1, 2 of what the history says
+    (ax_reach,), (ax_rank,) = axes_by_ylabel(fig, "furthest state"), axes_by_ylabel(fig, "dynamics rank")
+    assert ax_reach.get_xlabel() == ax_rank.get_xlabel() == "update"
+    for ax, value in ((ax_reach, lambda res, env, u: best_reach_until(res, u) / env.distances(env.start).max()),
+                      (ax_rank, lambda res, env, u: history_at(res, u, "dynamics_rank"))):
+        assert len(ax.get_lines()) == len(progression.MAZES)
+        for line, maze in zip(ax.get_lines(), progression.MAZES):
+            env, x = GridWorld.from_name(maze), line.get_xdata()
+            mean = [np.mean([value(runs[maze, s], env, u) for s in progression.SEEDS]) for u in x]
+            np.testing.assert_allclose(line.get_ydata(), mean)
+
+
+def test_fig9_at_smoke(smoke_store):
     fig, data = figures.make("fig9", "smoke")
     assert data["prior"] == "nonuniform" and set(data["summary"]["tmaze"]["ablation"]) == {0}
     assert set(data["summary"]["umaze"]["default"]) == {0, 1, 2}
+    ab_specs = progression.ablation_specs("smoke", "nonuniform")
+    for s, res in zip(ab_specs, get_runs(ab_specs, progress=False)):
+        env = GridWorld.from_name(s["env"])
+        final = data["summary"][s["env"]]["ablation"][s["seed"]]
+        last = res["history"][-1]["update"]
+        assert final["reach_fraction"] == pytest.approx(best_reach_until(res, last) / env.distances(env.start).max())
+        assert final["dynamics_rank"] == pytest.approx(history_at(res, last, "dynamics_rank"))
+    assert len([ax for ax in fig.axes if "rank" in ax.get_title() and "seed 0" in ax.get_title()]) == 3
+    (ax_rank,) = axes_by_ylabel(fig, "dynamics rank")
+    assert [line.get_linestyle() for line in ax_rank.get_lines()] == ["-"] * 3 + ["--"] * 3  # ERL, then beta' = 0
+
+
+def test_progression_animation_at_smoke(smoke_store):
     html = progression.progression_animation("smoke")
     assert "<input" in html and 'type="range"' in html and html.count("data:image/png") >= 2

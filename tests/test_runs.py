@@ -1,15 +1,43 @@
+import dataclasses
 import json
 
 import pytest
 
-from erl_lite import ERLConfig, RunStore
+from erl_lite import ERLConfig, LapRepConfig, RunStore, runs
 from erl_lite.runs import config_hash, write_json
 
+OTHER_CHOICE = {"env": "tmaze", "prior": "uniform", "boredom_norm": "l2"}  # a valid other value per str field
 
-def test_hash_depends_on_every_field():
-    a, b = ERLConfig(), ERLConfig(seed=1)
-    assert config_hash(a) == config_hash(ERLConfig())
-    assert config_hash(a) != config_hash(b)
+
+def other_value(cfg, field: dataclasses.Field):
+    """A valid value of ``field`` different from ``cfg``'s."""
+    value = getattr(cfg, field.name)
+    if isinstance(value, str):
+        return OTHER_CHOICE[field.name]  # a new str field fails here: add its other value above
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, int):
+        return value + 1
+    if isinstance(value, float):
+        return value / 2 if value else 0.5
+    raise TypeError(f"no other value for {field.name}: {value!r}")
+
+
+@pytest.mark.parametrize("cls", [ERLConfig, LapRepConfig])
+def test_hash_depends_on_every_field(cls):
+    base = cls()
+    assert config_hash(base) == config_hash(cls())
+    hashes = {config_hash(base)}
+    for field in dataclasses.fields(cls):
+        changed = dataclasses.replace(base, **{field.name: other_value(base, field)})
+        assert config_hash(changed) not in hashes, field.name
+        hashes.add(config_hash(changed))
+
+
+def test_hash_depends_on_the_package_version(monkeypatch):
+    before = config_hash(ERLConfig())
+    monkeypatch.setattr(runs, "__version__", runs.__version__ + ".post1")
+    assert config_hash(ERLConfig()) != before
 
 
 def test_run_once_then_load(tmp_path):
