@@ -1,11 +1,12 @@
-"""AntMaze physics throughput: control steps per second of four ways to step the same model.
+"""AntMaze physics throughput: control steps per second of five ways to step the same model.
 
-    python benchmarks/antmaze_throughput.py [--ants 32] [--steps 200] [--repeats 3]
+    python benchmarks/antmaze_throughput.py [--ants 32] [--steps 200] [--repeats 3] [--threads 2]
 
 1. the gymnasium-robotics env (``AntMaze_UMaze-v5``, contact forces off) in a Python loop;
 2. gymnasium's ``SyncVectorEnv`` of N such envs;
 3. :class:`erl_lite.envs.antmaze.BatchedAnts` (N ants, one MjData each, healthy check, resets);
-4. raw ``mujoco.mj_step(model, data, 5)`` on the same model and N MjData, nothing else.
+4. the same on ``--threads`` threads (MuJoCo releases the GIL; the states are the same);
+5. raw ``mujoco.mj_step(model, data, 5)`` on the same model and N MjData, one core, nothing else.
 
 Every way starts the N ants at s0 and steps them for T control steps (5 MuJoCo steps of 0.01 s each) with the
 same random discrete torques (Appendix B.2's 5 values per dimension); each is timed ``--repeats``
@@ -40,11 +41,13 @@ def main(argv=None) -> None:
     parser.add_argument("--ants", type=int, default=32, help="N, ants stepped together")
     parser.add_argument("--steps", type=int, default=200, help="T, control steps per timing")
     parser.add_argument("--repeats", type=int, default=3, help="timings per way (best kept)")
+    parser.add_argument("--threads", type=int, default=2, help="threads of the threaded batched stepper")
     args = parser.parse_args(argv)
     N, T = args.ants, args.steps
     rng = np.random.default_rng(0)
 
     ants = BatchedAnts(N)
+    threaded = BatchedAnts(N, num_threads=args.threads)
     qpos0, qvel0 = ants.s0_state()
     ctrl = ctrl32 = None
 
@@ -80,7 +83,12 @@ def main(argv=None) -> None:
         for t in range(T):
             ants.step(ctrl[t])
 
-    # 4. raw mj_step on the same model
+    def batched_threads():
+        threaded.reset_to_s0(np.ones(N, dtype=bool))
+        for t in range(T):
+            threaded.step(ctrl[t])
+
+    # 5. raw mj_step on the same model
     model = ants.model
     datas = [mujoco.MjData(model) for _ in range(N)]
 
@@ -102,7 +110,8 @@ def main(argv=None) -> None:
         flips = ants.num_unhealthy
         rates = {}
         for name, fn in (("gymnasium-robotics env, loop", gym_loop), ("gymnasium SyncVectorEnv", sync_vec),
-                         ("erl_lite BatchedAnts", batched), ("raw mj_step", raw)):
+                         ("erl_lite BatchedAnts", batched),
+                         (f"erl_lite BatchedAnts, {args.threads} threads", batched_threads), ("raw mj_step", raw)):
             rates[name] = steps / best_of(fn, args.repeats)
         print(f"random torques, {label}")
         for name, rate in rates.items():
@@ -111,8 +120,11 @@ def main(argv=None) -> None:
         print(f"  batched / raw mj_step:        {b / rates['raw mj_step']:.2f}x  (goal >= 0.9x)")
         print(f"  batched / gymnasium loop:     {b / rates['gymnasium-robotics env, loop']:.2f}x  (goal >= 1.3x)")
         print(f"  batched / SyncVectorEnv:      {b / rates['gymnasium SyncVectorEnv']:.2f}x")
+        bt = rates[f"erl_lite BatchedAnts, {args.threads} threads"]
+        print(f"  {args.threads} threads / 1 thread:         {bt / b:.2f}x  (goal >= 1.7x with 2 threads on 2 free cores)")
+        print(f"  {args.threads} threads / raw mj_step:      {bt / rates['raw mj_step']:.2f}x")
         print(f"  batched: ants reset for flipping over, per timing: {(ants.num_unhealthy - flips) / args.repeats:.0f}")
-    [e.close() for e in envs], vec.close()
+    [e.close() for e in envs], vec.close(), threaded.close()
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import argparse
 import numpy as np
 
 from erl_lite import metrics
-from erl_lite.erl import load_env
+from erl_lite.domains import load_maze as load_env
 from erl_lite.experiments import get_runs, spec
 
 

@@ -20,7 +20,8 @@ import torch
 from erl_lite.agent import HierarchicalAgent
 from erl_lite.config import erl_preset, parse_overrides, replace
 from erl_lite.envs.priors import make_prior
-from erl_lite.erl import load_env, train
+from erl_lite.domains import load_maze as load_env
+from erl_lite.erl import train
 
 
 def naive_collect(env, agent, starts, is_rw, c, L, rng):

@@ -40,6 +40,26 @@ def low_level_rewards(phi_s: torch.Tensor, phi_sp1: torch.Tensor, delta: torch.T
                        torch.zeros_like(norm))
 
 
+def scaled_progress_rewards(phi_s: torch.Tensor, phi_sp1: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+    """A departure from eq. (2) for bodies that wobble: ``delta^T (phi(s') - phi(s)) / mean ||phi(s') - phi(s)||``.
+
+    Eq. (2) scores every step by its direction only, so a 1 cm wobble that happens to point
+    along delta earns as much as a stride. This reward is the step's progress along delta in
+    units of the batch's mean step length: a typical step straight along delta earns 1 (as in
+    eq. (2)), a step twice as long 2, and back-and-forth wobbles cancel in the return, which
+    telescopes to ``delta^T (phi(s_c) - phi(s_t)) / mean step``.
+
+    Args:
+        phi_s, phi_sp1: [..., d] embeddings of s_t and s_tp1; delta: [..., d] unit directions.
+    Returns:
+        [...] rewards (0 everywhere if phi does not move at all).
+    """
+    step = phi_sp1 - phi_s
+    scale = safe_norm(step).mean()
+    return torch.where(scale > 0, (delta * step).sum(-1) / torch.where(scale > 0, scale, torch.ones_like(scale)),
+                       torch.zeros_like(scale))
+
+
 def high_level_rewards(phi_first: torch.Tensor, phi_final: torch.Tensor, num_skills: int) -> torch.Tensor:
     """Direction reward, eq. (3): each of the L skills gets ``||phi(s_1^hi) - phi(s_f^hi)||``.
 

@@ -404,6 +404,9 @@ class MujocoERLConfig(ERLConfig):
     unhealthy: str = "ant-v5"
     """when the ant is reset to s0: ant-v5 (torso height outside Ant-v5's [0.2, 1.0] m, or upside down) or
     fallen (below 0.2 m or upside down: a hop above 1 m is not a fall)"""
+    low_reward: str = "cosine"
+    """pi_low's reward: cosine (eq. (2)) or scaled (progress along delta in units of the batch's mean step,
+    :func:`erl_lite.agent.scaled_progress_rewards`)"""
     fall_penalty: float = 0.0
     """skill reward of the step on which the walker became unhealthy and was reset (eq. (2) has none)"""
     grid_spacing: float = 0.5
@@ -415,6 +418,7 @@ class MujocoERLConfig(ERLConfig):
         check_choice(self, "phi_input", ("xy", "full"))
         check_choice(self, "low_input", ("state", "proprio"))
         check_choice(self, "unhealthy", ("ant-v5", "fallen"))
+        check_choice(self, "low_reward", ("cosine", "scaled"))
         for name in ("grid_spacing", "action_scale", "fall_penalty"):
             check_non_negative(self, name)
         if self.grid_spacing == 0 or self.action_scale == 0:
@@ -427,15 +431,20 @@ class MujocoERLConfig(ERLConfig):
 # geometry (1 m cells, 6 m from s0 to the far end, at most 5 cm per step): a skill of c = 20 steps
 # goes at most one cell, K = 200 is about twice the steps a straight run to the far end takes
 # (like the gridworlds' HORIZON_FACTOR), and random walks of K steps reach ~1 m (the first turn)
+# AntMaze's departures (named in DEPARTURES, measured in the continuous-control chapter): under the
+# random policy with the full torque range an ant is reset about 21 times per 1000 steps per ant
+# (40 % of them hops above Ant-v5's 1 m, not falls); with half the range and only falls counted,
+# 1.2 times; in 40-update ERL runs the resets fell from 19-20 to 1-2 per 1000 steps and the ants got
+# 17.6 m along the corridor instead of 6.5 m (results/antmaze/departures).
 MUJOCO_PRESETS = {
-    "antmaze": dict(),
+    "antmaze": dict(action_scale=0.5, unhealthy="fallen"),
     "pointmaze": dict(horizon=200, skill_length=20, grid_spacing=0.125),
 }
 # smoke: a few walkers for a few steps, to run the whole pipeline in seconds (not a training setting)
 MUJOCO_SMOKE = dict(num_walkers=4, horizon=20, skill_length=10, num_snapshots=2, log_every=1, grid_spacing=1.0)
 BUDGET_UPDATES_BY_MAZE["smoke"] = {"antmaze": 2, "pointmaze": 2}
 # AntMaze book budget: one update at N = 32, K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s
-BUDGET_UPDATES_BY_MAZE["book"].update(antmaze=8, pointmaze=1500)
+BUDGET_UPDATES_BY_MAZE["book"].update(antmaze=8, pointmaze=800)
 BUDGET_UPDATES_BY_MAZE["paper"] = {"antmaze": 10000, "pointmaze": 10000}
 MUJOCO_SMOKE_REASON = "smoke budget: a tiny run of the whole pipeline (not a training setting)"
 
@@ -444,6 +453,11 @@ DEPARTURES["MujocoERLConfig"] = {
     "boredom_scale": (1.0, "as on the gridworlds (not re-tuned here); eq. (5) sums c squared steps, so at equal "
                            "step sizes beta' = 5 and c = 100 weigh it 500 times eq. (4)'s attraction (50 with 0.1)"),
     "hi_reward_scale": DEPARTURES["ERLConfig"]["hi_reward_scale"],
+    "action_scale": (1.0, "AntMaze: with torques over the full range [-1, 1] random actions reset an ant ~21 times per "
+                          "1000 steps (one in ~48 steps), so nearly every 100-step skill ends in a fall; over [-0.5, 0.5] "
+                          "1.6 times"),
+    "unhealthy": ("ant-v5", "AntMaze: Ant-v5's healthy range ends at 1 m, so a hop counts as a fall (40 % of the resets "
+                            "under random actions); only falls (below 0.2 m, or upside down) reset the ant"),
 }
 MUJOCO_SETTING_REASONS = {
     "horizon": "PointMaze is not in the paper: K chosen for its geometry (MUJOCO_PRESETS)",
@@ -466,3 +480,12 @@ def mujoco_preset(env: str = "antmaze", budget: str | None = None, **overrides) 
 def _paper_mujoco(cfg: MujocoERLConfig) -> MujocoERLConfig:
     paper = MujocoERLConfig(env=cfg.env, prior=cfg.prior, seed=cfg.seed)  # Appendix B.2
     return replace(paper, **{k: v for k, (v, _) in DEPARTURES["MujocoERLConfig"].items() if v is not None})
+
+
+def deviations_table(cfg) -> str:
+    """Every departure of ``cfg`` from the paper (:func:`deviations`) as a Markdown table."""
+    rows = ["| field | paper | used | why |", "|---|---|---|---|"]
+    for d in deviations(cfg):
+        why = d["why"].replace("|", "/")
+        rows.append(f"| `{d['field']}` | {d['paper']} | {d['used']} | {why} |")
+    return "\n".join(rows)

@@ -25,7 +25,7 @@ import torch
 
 from .agent import ContinuousAgent, HierarchicalAgent
 from .config import ERLConfig, MujocoERLConfig
-from .envs.gridworld import MAP_NAMES, GridWorld
+from .envs.gridworld import GridWorld
 from .envs.priors import make_prior
 from .metrics import CoverageTracker, dynamics_rank, pairwise_rank, reach, spearman, spread
 from .networks import DenseMLP, Representation
@@ -61,8 +61,8 @@ def sample(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def load_maze(name: str) -> GridWorld:
-    """A built-in maze by name, else a layout file."""
-    return GridWorld.from_name(name) if name in MAP_NAMES else GridWorld.from_file(name)
+    """A built-in maze by name, else a layout file (:meth:`GridWorld.load`)."""
+    return GridWorld.load(name)
 
 
 def collect(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndarray, probs_hi: np.ndarray,
@@ -159,7 +159,7 @@ class GridDomain:
         with torch.no_grad():
             return phi_net.table().numpy().astype(np.float32)
 
-    def log_row(self, batch: Batch, embedding: np.ndarray, r_low) -> dict:
+    def log_row(self, batch: Batch, embedding: np.ndarray, r_low, skill_cosine: float) -> dict:
         return dict(dynamics_rank=dynamics_rank(embedding, self.env), reach=reach(batch.states, self.env),
                     coverage=self.coverage.coverage)
 
@@ -299,6 +299,41 @@ class MujocoDomain:
         return Batch(keys, dirs, actions, is_rw, xy, hi_in=torch.as_tensor(feats),
                      low_in=torch.as_tensor(self.low_features(xy, obs)), teleport=teleport)
 
+    def rollout_skills(self, agent: ContinuousAgent, starts_xy: np.ndarray, steps: int,
+                       rng: np.random.Generator, greedy: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Every skill of ``agent`` (one per direction of Omega) run for ``steps`` control steps from
+        each start, the body at rest in s0's pose there. Needs ``num_walkers = S * |Omega|``.
+
+        Args:
+            starts_xy: [S, 2] start positions.
+            greedy: take each head's most likely value instead of sampling.
+        Returns:
+            ([S, |Omega|, steps+1, 2] positions, [S, |Omega|] number of resets to s0 on the way).
+        """
+        w, omega = self.walkers, agent.omega
+        S, D = len(starts_xy), len(omega)
+        if w.num_walkers != S * D:
+            raise ValueError(f"rollout_skills needs {S * D} walkers (S x |Omega|), the domain has {w.num_walkers}")
+        qpos, qvel = w.s0_state()
+        for i, xy in enumerate(np.repeat(np.asarray(starts_xy, float), D, 0)):
+            q = qpos.copy()
+            q[:2] = xy
+            w.set_state(i, q, qvel)
+        delta = omega[np.tile(np.arange(D), S)]
+        out = np.empty((S * D, steps + 1, 2))
+        resets = np.zeros(S * D, dtype=int)
+        out[:, 0] = w.xy
+        for t in range(steps):
+            probs = agent.probs_low(torch.as_tensor(self.low_features(w.xy, w.observation())), delta)
+            if greedy:
+                a = probs.argmax(-1)
+            else:
+                H, V = probs.shape[1:]
+                a = sample(np.cumsum(probs, -1).reshape(-1, V), rng.random(S * D * H)).reshape(S * D, H)
+            resets += w.step(w.continuous(a))
+            out[:, t + 1] = w.xy
+        return out.reshape(S, D, steps + 1, 2), resets.reshape(S, D)
+
     def phi_table(self, phi_net, batch: Batch) -> torch.Tensor:
         """[N*(K+1), d] phi of every visited state, with grad (``batch.keys`` indexes it)."""
         return phi_net(self.phi_in)
@@ -309,7 +344,7 @@ class MujocoDomain:
         with torch.no_grad():
             return phi_net(self.grid_in).numpy().astype(np.float32)
 
-    def log_row(self, batch: Batch, embedding: np.ndarray, r_low) -> dict:
+    def log_row(self, batch: Batch, embedding: np.ndarray, r_low, skill_cosine: float) -> dict:
         progress = self.corridor.progress(batch.states)  # [N, K+1] metres along the corridor
         reach_batch = float(progress.max())
         self.reach_max = max(self.reach_max, reach_batch)
@@ -320,7 +355,7 @@ class MujocoDomain:
                     resets=int(self.walkers.num_unhealthy), resets_batch=int(self.resets_batch),
                     resets_per_1000=1000.0 * self.resets_batch / steps, prior_resets=self.prior_resets,
                     phi_spread=spread(embedding),
-                    r_low=float(r_low.mean()) if len(r_low) else 0.0)
+                    r_low=float(r_low.mean()) if len(r_low) else 0.0, skill_cosine=skill_cosine)
 
     def postfix(self, row: dict) -> dict:
         return dict(rank=f"{row['dynamics_rank']:.2f}", reach=f"{row['reach_max']:.1f}m",

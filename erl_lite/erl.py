@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from .agent import a2c_loss, high_level_rewards, low_level_rewards
+from .agent import a2c_loss, high_level_rewards, low_level_rewards, scaled_progress_rewards
 from .config import ERLConfig, to_dict
 from .domains import Batch, collect, load_maze, make_domain, sample  # noqa: F401 (re-exported)
 from .losses import boredom_loss, representation_loss
@@ -81,6 +81,19 @@ def skill_returns(phi_d: torch.Tensor, keys: torch.Tensor, teleport: torch.Tenso
     return high_level_rewards(phi_d[keys[:, 0]], phi_d[last], L)
 
 
+def skill_cosine(phi_d: torch.Tensor, keys: torch.Tensor, dirs: torch.Tensor, omega: torch.Tensor, c: int) -> float:
+    """Mean over the batch's skills of ``cos(delta, phi(s_c) - phi(s_0))``: 1 when every skill ends
+    where its direction points in phi, 0 for skills that ignore their direction (eq. (2) on the whole skill).
+
+    Args:
+        phi_d: [M, d] phi table; keys: [B, L*c+1] rows; dirs: [B, L] directions; omega: [|Omega|, d].
+    """
+    if not len(keys):
+        return float("nan")
+    start, end = keys[:, :-1:c], keys[:, c::c]  # [B, L]
+    return float(low_level_rewards(phi_d[start], phi_d[end], omega[dirs]).mean())
+
+
 @one_torch_thread
 def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike | None = None,
           checkpoint_every: int = 200, timings: dict | None = None, threads: int = 1,
@@ -118,6 +131,7 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
     omega = agent.omega
     boredom_weight = cfg.boredom_weight * cfg.boredom_scale  # beta' of eq. (6), see ERLConfig.boredom_scale
     fall_penalty = getattr(cfg, "fall_penalty", 0.0)
+    low_reward = scaled_progress_rewards if getattr(cfg, "low_reward", "cosine") == "scaled" else low_level_rewards
     traj_index = np.arange(L)[:, None] * c + np.arange(c + 1)[None, :]  # [L, c+1]: skill k's steps
 
     snap_at = snapshot_points(cfg.num_updates, cfg.num_snapshots)
@@ -143,7 +157,8 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
         return dict(embedding=embedding, snapshot_updates=snap_at[:len(snapshots)].astype(np.int64),
                     snapshots=np.stack(snapshots).astype(np.float32) if snapshots else np.zeros((0,) + embedding.shape,
                                                                                                    np.float32),
-                    history=history, metrics=metrics, **domain.result(batch))
+                    history=history, metrics=metrics, **domain.result(batch),
+                    networks=dict(phi=phi_net.state_dict(), agent=agent.state_dict()))
 
     bar = tqdm(range(first, cfg.num_updates + 1), desc=f"ERL {domain.name}", disable=not progress,
                initial=first - 1, total=cfg.num_updates)
@@ -167,8 +182,8 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
             # --- intrinsic rewards, eq. (2) and eq. (3), from the current phi
             phi = domain.phi_table(phi_net, batch)  # [M, d], with grad for the representation step below
             phi_d = phi.detach()
-            r_low = low_level_rewards(phi_d[k_sk[:, :-1]], phi_d[k_sk[:, 1:]],
-                                      omega[d_sk.repeat_interleave(c, 1)])  # [B_s, K]
+            r_low = low_reward(phi_d[k_sk[:, :-1]], phi_d[k_sk[:, 1:]],
+                               omega[d_sk.repeat_interleave(c, 1)])  # [B_s, K]
             if tele is not None:  # the step across a reset to s0 is a fall, not a move
                 r_low = torch.where(tele[skills], torch.full_like(r_low, -fall_penalty), r_low)
             r_hi = cfg.hi_reward_scale * skill_returns(phi_d, k_sk, None if tele is None else tele[skills], L)
@@ -215,7 +230,8 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
                     snapshots.append(embedding)
                 if update % cfg.log_every == 0 or last:
                     row = dict(update=update, env_steps=update * N * L * c,
-                               **domain.log_row(batch, embedding, r_low), loss_rep=loss_rep.item(),
+                               **domain.log_row(batch, embedding, r_low, skill_cosine(phi_d, k_sk, d_sk, omega, c)),
+                               loss_rep=loss_rep.item(),
                                loss_boredom=loss_bored.item(), entropy_hi=info["entropy_hi"],
                                entropy_low=info["entropy_low"], wall_s=time.perf_counter() - start)
                     if update % cfg.log_every == 0:
@@ -237,3 +253,22 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
         checkpoint.unlink()
 
     return result(cfg.num_updates, embedding, snapshots, history, batch)
+
+
+def load_networks(result: dict, num_walkers: int | None = None):
+    """The trained phi and (pi_hi, pi_low) of a MuJoCo maze result (``networks`` from :func:`train` or
+    ``networks.pt`` from the run's files), with a fresh domain of ``num_walkers`` walkers to run them in.
+
+    Returns:
+        (domain, phi_net, agent).
+    """
+    from . import config as C
+
+    cfg_dict = dict(result["config"]["config"]) if "config" in result else None
+    cfg = result["cfg"] if cfg_dict is None else C.MujocoERLConfig(**{k: v for k, v in cfg_dict.items() if k != "type"})
+    if num_walkers is not None:
+        cfg = C.replace(cfg, num_walkers=num_walkers)
+    domain = make_domain(cfg, np.random.default_rng(cfg.seed))
+    phi_net, agent = domain.networks(torch.Generator().manual_seed(0))
+    phi_net.load_state_dict(result["networks"]["phi"]), agent.load_state_dict(result["networks"]["agent"])
+    return domain, phi_net, agent

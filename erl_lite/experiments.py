@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import platform
+from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
@@ -128,19 +129,29 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
     return out
 
 
-STORED_ANTMAZE_RUN = "results/antmaze/erl-nonuniform-s0"
+STORED_ANTMAZE_RUN = "antmaze/erl-nonuniform-s0"
+
+
+def results_dir() -> Path | None:
+    """The repository's ``results/`` (runs made by the CLI and committed, too long for the book's
+    build), or None outside a checkout: an installed package does not carry them."""
+    path = Path(__file__).resolve().parent.parent / "results"
+    return path if path.is_dir() else None
+
+
+def stored_run(name: str) -> dict | None:
+    """The committed run ``results/<name>`` (with its ``provenance``), or None if it is not there."""
+    import json
+
+    root = results_dir()
+    if root is None or not (root / name / "metrics.json").is_file():
+        return None
+    result = load_result(root / name)
+    if (root / name / "provenance.json").is_file():
+        result["provenance"] = json.loads((root / name / "provenance.json").read_text())
+    return result
 
 
 def stored_antmaze_run() -> dict | None:
-    """The long AntMaze run committed under :data:`STORED_ANTMAZE_RUN` (with its ``provenance``),
-    or None outside a checkout of the repository (an installed package does not carry it)."""
-    import json
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / STORED_ANTMAZE_RUN
-    if not (path / "metrics.json").is_file():
-        return None
-    result = load_result(path)
-    if (path / "provenance.json").is_file():
-        result["provenance"] = json.loads((path / "provenance.json").read_text())
-    return result
+    """The long AntMaze run committed under ``results/`` :data:`STORED_ANTMAZE_RUN`, or None."""
+    return stored_run(STORED_ANTMAZE_RUN)

@@ -230,8 +230,5 @@ def train(cfg: LapRepConfig, progress: bool = True) -> dict:
 
 
 def _make_grid(name: str) -> GridWorld:
-    """One of the paper's mazes by name, else a layout file."""
-    from .envs.gridworld import MAP_NAMES
-
-    key = name.lower().replace("-", "").replace("_", "")
-    return GridWorld.from_name(name) if key in MAP_NAMES else GridWorld.from_file(name)
+    """One of the paper's mazes by name, else a layout file (:meth:`GridWorld.load`)."""
+    return GridWorld.load(name)

@@ -8,7 +8,7 @@
 
 The files are found through :mod:`importlib.resources`, so they load from an
 installed package as from a checkout. The boredom chapter
-(``book/04b_boredom``) prints :func:`sweep_table`.
+(``book/05_boredom``) prints :func:`sweep_table`.
 """
 from __future__ import annotations
 

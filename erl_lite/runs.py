@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import torch
 
 from . import __version__
 from .config import to_dict
@@ -104,7 +105,8 @@ def write_json(path: str | os.PathLike, obj) -> None:
 
 # --- the files of a training run (the contract of `python -m erl_lite train`) ---
 RESULT_FILES = ("config.json", "embedding.npy", "snapshots.npz", "history.json", "metrics.json")
-MUJOCO_RESULT_FILES = ("config.json", "embedding_grid.npz", "snapshots.npz", "history.json", "metrics.json")
+MUJOCO_RESULT_FILES = ("config.json", "embedding_grid.npz", "snapshots.npz", "history.json", "metrics.json",
+                       "networks.pt")
 
 
 def save_result(result: dict, out: str | os.PathLike, config: dict) -> None:
@@ -125,6 +127,10 @@ def save_result(result: dict, out: str | os.PathLike, config: dict) -> None:
         snaps["trajectories"] = np.asarray(result["trajectories"], np.float16)
         arrays = {"embedding_grid.npz": dict(xy=np.asarray(result["grid_xy"], np.float32),
                                              phi=np.asarray(result["embedding"], np.float32))}
+        if "networks" in result:  # the frozen skills of Figures 7 and 8
+            out = Path(out)
+            out.mkdir(parents=True, exist_ok=True)
+            _atomic_save(out / "networks.pt", lambda f: torch.save(result["networks"], f))
     else:
         arrays = {"embedding.npy": np.asarray(result["embedding"], np.float32)}
     save_files(out, config, result["history"], result["metrics"], {**arrays, "snapshots.npz": snaps})
@@ -163,6 +169,8 @@ def load_result(path: str | os.PathLike) -> dict:
     if (path / "embedding_grid.npz").is_file():
         with np.load(path / "embedding_grid.npz") as grid:
             out.update(grid_xy=grid["xy"], embedding=grid["phi"])
+        if (path / "networks.pt").is_file():
+            out["networks"] = torch.load(path / "networks.pt", weights_only=True)
     else:
         out["embedding"] = np.load(path / "embedding.npy")
     return out

@@ -84,7 +84,8 @@ def test_smoke_train_returns_every_key_with_its_shape():
     cfg = smoke()
     out = train(cfg, progress=False)
     n = GridWorld.from_name("umaze").n_states
-    assert set(out) == {"embedding", "snapshot_updates", "snapshots", "history", "metrics"}
+    assert set(out) == {"embedding", "snapshot_updates", "snapshots", "history", "metrics", "networks"}
+    assert set(out["networks"]) == {"phi", "agent"}
     assert out["embedding"].shape == (n, 2) and out["embedding"].dtype == np.float32
     assert out["snapshot_updates"].tolist() == [1, 2]
     assert out["snapshots"].shape == (2, n, 2) and out["snapshots"].dtype == np.float32

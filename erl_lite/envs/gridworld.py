@@ -105,6 +105,12 @@ class GridWorld:
         return cls(text, name=key)
 
     @classmethod
+    def load(cls, name: str) -> "GridWorld":
+        """The one maze loader: a built-in maze by name (case, ``-`` and ``_`` ignored), else a layout file."""
+        key = name.lower().replace("-", "").replace("_", "")
+        return cls.from_name(key) if key in MAP_NAMES else cls.from_file(name)
+
+    @classmethod
     def from_file(cls, path) -> "GridWorld":
         """Read a map from a text file (the file's stem becomes the name)."""
         from pathlib import Path

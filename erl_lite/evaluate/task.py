@@ -102,10 +102,8 @@ def eval_preset(agent: str = "lfa", env: str = "umaze", budget: str | None = Non
 
 
 def load_env(name: str) -> GridWorld:
-    """A built-in maze by name, else a layout file."""
-    if name in MAP_NAMES:
-        return GridWorld.from_name(name)
-    return GridWorld.from_file(name)
+    """A built-in maze by name, else a layout file (:meth:`GridWorld.load`)."""
+    return GridWorld.load(name)
 
 
 def goal_state(env: GridWorld, goal: tuple = (-1, -1)) -> int:

@@ -80,3 +80,36 @@ def fig6(budget: str):
         data[env] = dict(ranks=ranks, updates=updates, xy=result["grid_xy"], phi=result["embedding"])
     fig.tight_layout()
     return fig, data
+
+
+# The continuous-control issue's targets for a book-budget PointMaze run (one core)
+POINTMAZE_TARGETS = dict(rank=0.9, coverage=0.9, minutes=5.0)
+
+
+def pointmaze_targets(results: list[dict]) -> list[dict]:
+    """One row per run: seed, the better Spearman rho of the two ends, coverage, minutes, and
+    whether each meets :data:`POINTMAZE_TARGETS` (computed from the saved grid, not the log)."""
+    rows = []
+    for r in results:
+        ranks = figure6_ranks(r["grid_xy"], r["embedding"], task_of("pointmaze"))
+        m, t = r["metrics"], POINTMAZE_TARGETS
+        minutes = m["wall_s"] / 60
+        rows.append(dict(seed=r["config"]["config"]["seed"], updates=r["config"]["config"]["num_updates"],
+                         rank_s0=ranks["s0"], rank_far_end=ranks["far_end"], rank=ranks["best"],
+                         coverage=m["coverage"], minutes=minutes,
+                         met=dict(rank=ranks["best"] >= t["rank"], coverage=m["coverage"] >= t["coverage"],
+                                  minutes=minutes <= t["minutes"])))
+    return rows
+
+
+def pointmaze_targets_table(rows: list[dict]) -> str:
+    """:func:`pointmaze_targets` as a Markdown table, a verdict per target."""
+    t = POINTMAZE_TARGETS
+    yes = lambda ok: "met" if ok else "**not met**"  # noqa: E731
+    out = [f"| seed | updates | rho from s0 | rho from far end | best (>= {t['rank']}) | coverage (>= {t['coverage']:.0%}) "
+           f"| minutes (<= {t['minutes']:.0f}) |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['seed']} | {r['updates']} | {r['rank_s0']:.3f} | {r['rank_far_end']:.3f} | {r['rank']:.3f} "
+                   f"{yes(r['met']['rank'])} | {r['coverage']:.0%} {yes(r['met']['coverage'])} "
+                   f"| {r['minutes']:.1f} {yes(r['met']['minutes'])} |")
+    return "\n".join(out)
