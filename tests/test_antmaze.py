@@ -9,6 +9,7 @@ from erl_lite import erl
 from erl_lite.__main__ import main
 from erl_lite.config import MujocoERLConfig, erl_preset
 from erl_lite.runs import MUJOCO_RESULT_FILES, load_result
+from erl_lite.envs.antmaze import random_action_resets as antmaze_resets
 from erl_lite.envs.antmaze import (AntMazeTask, BatchedAnts, MazeGeometry, action_values, apply_prior,
                                    make_gym_env)
 
@@ -172,3 +173,30 @@ def test_config_defaults_are_appendix_b2():
     assert (cfg.dim, cfg.beta, cfg.boredom_weight, cfg.skill_length, cfg.num_skills, cfg.num_walkers,
             cfg.p_rw, cfg.p_reset, cfg.horizon, cfg.entropy_hi, cfg.entropy_low) == \
         (2, 0.2, 5.0, 100, 5, 32, 0.3, 0.2, 500, 0.15, 0.1)
+
+
+def test_random_action_resets_counts_falls_only_when_asked():
+    rng = lambda: np.random.default_rng(0)  # noqa: E731
+    full = antmaze_resets(8, 150, rng(), 1.0, "ant-v5")
+    falls = antmaze_resets(8, 150, rng(), 1.0, "fallen")
+    gentle = antmaze_resets(8, 150, rng(), 0.2, "fallen")
+    assert full > 0 and falls <= full  # hops above 1 m are resets only under Ant-v5's range
+    assert gentle < full
+
+
+def test_default_antmaze_departures_are_named():
+    cfg = erl_preset("antmaze", "paper")
+    assert (cfg.action_scale, cfg.unhealthy) == (0.5, "fallen")
+    from erl_lite.config import deviations
+    named = {d["field"]: d for d in deviations(cfg)}
+    assert named["action_scale"]["paper"] == 1.0 and "reset" in named["action_scale"]["why"]
+    assert named["unhealthy"]["paper"] == "ant-v5"
+    assert "action_scale" not in {d["field"] for d in deviations(erl_preset("pointmaze", "paper"))}
+
+
+def test_high_level_return_stops_at_the_first_reset():
+    phi = torch.tensor([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [0.0, 0.0], [5.0, 0.0]])
+    keys = torch.tensor([[0, 1, 2, 3, 4]])
+    tele = torch.tensor([[False, False, True, False]])  # reset after the step 2 -> 3
+    np.testing.assert_allclose(erl.skill_returns(phi, keys, tele, 2).numpy(), [[2.0, 2.0]])
+    np.testing.assert_allclose(erl.skill_returns(phi, keys, None, 2).numpy(), [[5.0, 5.0]])

@@ -137,3 +137,20 @@ def test_threads_and_a_resumed_run_give_the_same_result(env, tmp_path, monkeypat
     np.testing.assert_array_equal(base["embedding"], resumed["embedding"])
     np.testing.assert_array_equal(base["trajectories"], resumed["trajectories"])
     assert not ckpt.exists()
+
+
+def test_pointmaze_targets_are_computed_from_the_grid():
+    from erl_lite.figures.fig6 import pointmaze_targets, pointmaze_targets_table, runs_table
+    task = PointMazeTask()
+    xy = task.geometry.grid(0.25, margin=0.125)
+    progress = task.corridor.progress(xy)
+    good = dict(grid_xy=xy, embedding=np.stack([progress, 0 * progress], 1),
+                config={"config": {"seed": 0, "num_updates": 10}},
+                metrics=dict(coverage=0.95, wall_s=120.0), history=[dict(update=10, coverage=0.95)])
+    bad = dict(good, embedding=xy, metrics=dict(coverage=0.5, wall_s=400.0))
+    rows = pointmaze_targets([good, bad])
+    assert rows[0]["met"] == dict(rank=True, coverage=True, minutes=True)
+    assert rows[1]["met"] == dict(rank=False, coverage=False, minutes=False)
+    table = pointmaze_targets_table(rows)
+    assert table.count("**not met**") == 3 and len(table.splitlines()) == 4
+    assert "| a | 10 |" in runs_table({"a": good})

@@ -113,3 +113,16 @@ class BatchedAnts(BatchedMaze):
 
     def unhealthy(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         return self.task.unhealthy(qpos, qvel)
+
+
+def random_action_resets(num_ants: int, num_steps: int, rng: np.random.Generator, action_scale: float = 1.0,
+                         unhealthy: str = "ant-v5") -> float:
+    """Resets to s0 per 1000 control steps per ant under the random policy mu from s0.
+
+    Args:
+        action_scale, unhealthy: as :class:`~erl_lite.config.MujocoERLConfig` (``ant-v5`` or ``fallen``).
+    """
+    task = AntMazeTask(healthy_z=HEALTHY_Z if unhealthy == "ant-v5" else (HEALTHY_Z[0], float("inf")))
+    ants = BatchedAnts(num_ants, task, action_scale=action_scale)
+    random_walk(ants, num_steps, rng)
+    return 1000.0 * ants.num_unhealthy / (num_ants * num_steps)

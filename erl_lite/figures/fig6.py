@@ -113,3 +113,28 @@ def pointmaze_targets_table(rows: list[dict]) -> str:
                    f"{yes(r['met']['rank'])} | {r['coverage']:.0%} {yes(r['met']['coverage'])} "
                    f"| {r['minutes']:.1f} {yes(r['met']['minutes'])} |")
     return "\n".join(out)
+
+
+HISTORY_PANELS = (("dynamics_rank", "Spearman rho from $s_0$"), ("coverage", "free-space cells visited"),
+                  ("reach_max", "furthest along the corridor (m)"), ("resets_per_1000", "resets per 1000 steps"),
+                  ("skill_cosine", "skills' cos(delta, phi(s_c) - phi(s_0))"))
+
+
+def plot_history(axes, history: list[dict], label: str, keys=None) -> None:
+    """One curve per panel of :data:`HISTORY_PANELS` (or ``keys``) against the update, from a MuJoCo run's history."""
+    panels = [p for p in HISTORY_PANELS if keys is None or p[0] in keys]
+    u = [r["update"] for r in history]
+    for ax, (key, ylabel) in zip(axes, panels):
+        ax.plot(u, [r.get(key, float("nan")) for r in history], label=label)
+        ax.set_xlabel("update"), ax.set_ylabel(ylabel)
+
+
+def runs_table(runs: dict[str, dict], last: int = 10) -> str:
+    """A Markdown table comparing MuJoCo runs by the mean of their last ``last`` logged rows."""
+    keys = [k for k, _ in HISTORY_PANELS]
+    out = ["| run | updates | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+    for name, r in runs.items():
+        rows = r["history"][-last:]
+        vals = [np.nanmean([row.get(k, np.nan) for row in rows]) for k in keys]
+        out.append(f"| {name} | {rows[-1]['update']} | " + " | ".join(f"{v:.3g}" for v in vals) + " |")
+    return "\n".join(out)
