@@ -200,3 +200,18 @@ def test_high_level_return_stops_at_the_first_reset():
     tele = torch.tensor([[False, False, True, False]])  # reset after the step 2 -> 3
     np.testing.assert_allclose(erl.skill_returns(phi, keys, tele, 2).numpy(), [[2.0, 2.0]])
     np.testing.assert_allclose(erl.skill_returns(phi, keys, None, 2).numpy(), [[5.0, 5.0]])
+
+
+def test_antmaze_verdicts_follow_their_numbers():
+    from erl_lite.figures.fig6 import antmaze_verdict, departures_verdict
+    task = AntMazeTask()
+    xy = task.geometry.grid(1.0)
+    progress = task.corridor.progress(xy)
+    row = dict(update=10, resets_per_1000=1.0, reach_max=22.0, coverage=0.9, skill_cosine=0.5)
+    good = dict(grid_xy=xy, embedding=np.stack([progress, 0 * progress], 1), history=[row])
+    text = antmaze_verdict(good, random_resets=2.0, paper_random_resets=20.0)
+    assert text.count("not met") == 0 and "20x fewer" in text and "2.0x fewer" in text
+    bad = dict(good, embedding=xy, history=[dict(row, reach_max=5.0, resets_per_1000=10.0, skill_cosine=0.0)])
+    text = antmaze_verdict(bad, random_resets=2.0, paper_random_resets=20.0)
+    assert text.count("not met") == 3 and "has not learned to walk" in text
+    assert "1.0 resets per 1000 steps (faithful 10.0)" in departures_verdict({"f": bad, "d": good})

@@ -87,14 +87,7 @@ class BatchedAnts(BatchedMaze):
     def __init__(self, num_ants: int, task: AntMazeTask | None = None, num_threads: int = 1,
                  action_scale: float = 1.0):
         self.task = AntMazeTask() if task is None else task
-        env = make_gym_env()
-        ant = env.unwrapped.ant_env
-        self.model = ant.model
-        self.init_qpos, self.init_qvel = ant.init_qpos.copy(), ant.init_qvel.copy()
-        self.frame_skip = ant.frame_skip
-        self.ctrl_low, self.ctrl_high = ant.action_space.low.astype(float), ant.action_space.high.astype(float)
-        env.close()
-        self._setup(num_ants, num_threads, action_scale)
+        self._setup(make_gym_env(), "ant_env", num_ants, num_threads, action_scale)
 
     @property
     def num_ants(self) -> int:

@@ -250,8 +250,8 @@ def cells_visited(task: MazeTask, index: np.ndarray, xy: np.ndarray, size: float
 class BatchedMaze:
     """N walkers in a MuJoCo maze, stepped together on one model.
 
-    Subclasses set ``model``, ``init_qpos``, ``init_qvel``, ``frame_skip``, ``ctrl_low``,
-    ``ctrl_high`` before calling :meth:`_setup`, and define :meth:`observation`,
+    Subclasses call :meth:`_setup` with gymnasium-robotics' env and the name of its body's
+    ``MujocoEnv`` (``ant_env``, ``point_env``), and define :meth:`observation`,
     :meth:`unhealthy` and (if a control step does more than ``mj_step``) :meth:`_step_one`.
 
     Attributes:
@@ -261,7 +261,14 @@ class BatchedMaze:
     task: MazeTask
     obs_dim: int
 
-    def _setup(self, num_walkers: int, num_threads: int, action_scale: float = 1.0) -> None:
+    def _setup(self, gym_env, body: str, num_walkers: int, num_threads: int, action_scale: float = 1.0) -> None:
+        """Take the model, rest pose, frame skip and control range of ``gym_env.unwrapped.<body>``, close
+        ``gym_env`` and make N walkers at s0."""
+        inner = getattr(gym_env.unwrapped, body)
+        self.model, self.frame_skip = inner.model, inner.frame_skip
+        self.init_qpos, self.init_qvel = inner.init_qpos.copy(), inner.init_qvel.copy()
+        self.ctrl_low, self.ctrl_high = inner.action_space.low.astype(float), inner.action_space.high.astype(float)
+        gym_env.close()
         self.datas = [mujoco.MjData(self.model) for _ in range(num_walkers)]
         self._qpos = np.zeros((num_walkers, self.model.nq))
         self._qvel = np.zeros((num_walkers, self.model.nv))

@@ -138,3 +138,51 @@ def runs_table(runs: dict[str, dict], last: int = 10) -> str:
         vals = [np.nanmean([row.get(k, np.nan) for row in rows]) for k in keys]
         out.append(f"| {name} | {rows[-1]['update']} | " + " | ".join(f"{v:.3g}" for v in vals) + " |")
     return "\n".join(out)
+
+
+# The continuous-control issue's targets for the stored AntMaze run
+ANTMAZE_TARGETS = dict(rank=0.9, reach=20.0, fewer_resets=5.0)
+
+
+def antmaze_verdict(run: dict, random_resets: float, paper_random_resets: float, last: int = 10) -> str:
+    """A Markdown paragraph: the AntMaze run against :data:`ANTMAZE_TARGETS`, from its saved grid and
+    the mean of its last ``last`` logged rows.
+
+    Args:
+        run: a MuJoCo result (``grid_xy``, ``embedding``, ``history``).
+        random_resets: resets per 1000 steps of random actions in the run's own setting.
+        paper_random_resets: the same under Appendix B.2's setting (full torques, Ant-v5's health).
+    """
+    t = ANTMAZE_TARGETS
+    ranks = figure6_ranks(run["grid_xy"], run["embedding"], task_of("antmaze"))
+    rows = run["history"][-last:]
+    resets = float(np.mean([r["resets_per_1000"] for r in rows]))
+    cos = float(np.nanmean([r.get("skill_cosine", np.nan) for r in rows]))
+    reach = run["history"][-1]["reach_max"]
+    ok = lambda b: "met" if b else "not met"  # noqa: E731
+    fewer = paper_random_resets / max(resets, 1e-9)
+    return (f"After {run['history'][-1]['update']} updates: Spearman rho {ranks['best']:.2f} from the better end "
+            f"(target {t['rank']}: {ok(ranks['best'] >= t['rank'])}); the ants got {reach:.1f} m along the "
+            f"24 m corridor (target {t['reach']:.0f} m: {ok(reach >= t['reach'])}); {resets:.1f} resets per "
+            f"1000 steps, {fewer:.0f}x fewer than random actions in Appendix B.2's setting "
+            f"({paper_random_resets:.1f}; target {t['fewer_resets']:.0f}x: {ok(fewer >= t['fewer_resets'])}) "
+            f"and {random_resets / max(resets, 1e-9):.1f}x fewer than random actions with the same departures "
+            f"({random_resets:.1f}), so most of that gain is the departures', not the policy's. The skills' "
+            f"cosine between direction and displacement in phi is {cos:.2f} (0: they ignore their direction, "
+            f"1: they follow it)" + (": pi_low has not learned to walk along phi yet." if cos < 0.3 else "."))
+
+
+def departures_verdict(runs: dict[str, dict], last: int = 10) -> str:
+    """A Markdown sentence comparing the short AntMaze runs (first: faithful) by their last ``last`` rows."""
+    def mean(r, k):
+        return float(np.nanmean([row.get(k, np.nan) for row in r["history"][-last:]]))
+
+    (name0, base), *others = runs.items()
+    parts = []
+    for name, r in others:
+        parts.append(f"*{name}*: {mean(r, 'resets_per_1000'):.1f} resets per 1000 steps (faithful "
+                     f"{mean(base, 'resets_per_1000'):.1f}), {r['history'][-1]['reach_max']:.1f} m along the corridor "
+                     f"({base['history'][-1]['reach_max']:.1f}), {mean(r, 'coverage'):.0%} of the cells "
+                     f"({mean(base, 'coverage'):.0%}), skills' cosine {mean(r, 'skill_cosine'):.2f} "
+                     f"({mean(base, 'skill_cosine'):.2f})")
+    return "Against the faithful run: " + "; ".join(parts) + "."
