@@ -36,4 +36,6 @@ html:
 sphinx:
   config:
     html_show_copyright: false
+    # Markdown that a cell displays (result tables) is parsed as MyST, which has pipe tables and $maths$
+    nb_render_markdown_format: myst
     suppress_warnings: ["mystnb.unknown_mime_type"]
