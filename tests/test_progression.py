@@ -6,6 +6,8 @@ import pytest
 from erl_lite import figures, progression
 from erl_lite.envs.gridworld import GridWorld
 from erl_lite.experiments import get_runs, spec
+from erl_lite.figures import appendix_c, fig9_fig10
+from erl_lite.figures.fig3 import progression_animation
 
 CORRIDOR = GridWorld.from_ascii("#######\n#S....#\n#######")  # states 0..4, s0 = 0, furthest 4
 
@@ -39,7 +41,7 @@ def test_final_numbers_by_hand():
 
 def test_switching_utility_by_hand():
     res = fake_result()
-    out = progression.switching_utility(res, CORRIDOR, skill_length=3)
+    out = appendix_c.switching_utility(res, CORRIDOR, skill_length=3)
     assert out["updates"].tolist() == [2, 4] and out["boredom_per_step"].tolist() == [1.0, 1.0]
     # snapshot 1: phi(s) = s; explored states: distance <= 3. Mean over the 4 moves of ||phi(s')-phi(s)||^2
     step = np.array([(1 + 0 + 0 + 0) / 4] + [(1 + 1) / 4] * 3)  # left end bumps left/up/down
@@ -58,7 +60,7 @@ def summary(ab_reach, de_reach, ab_rank, de_rank):
     (0.9, 0.6, "against the paper"),
 ])
 def test_exploration_wording_follows_the_numbers(ab, de, words):
-    text = progression.describe_exploration(summary(ab, de, 0, 0), "umaze")
+    text = fig9_fig10.describe_exploration(summary(ab, de, 0, 0), "umaze")
     assert words in text and f"{ab:.0%}" in text
 
 
@@ -66,7 +68,7 @@ def test_exploration_wording_follows_the_numbers(ab, de, words):
     (0.5, 0.9, "less dynamics-aware"), (0.95, 0.6, "against the paper"), (0.9, 0.92, "the same within"),
 ])
 def test_rank_wording_follows_the_numbers(ab, de, words):
-    assert words in progression.describe_rank(summary(1, 1, ab, de), "umaze")
+    assert words in fig9_fig10.describe_rank(summary(1, 1, ab, de), "umaze")
 
 
 def test_specs_are_the_shared_runs():
@@ -172,5 +174,5 @@ def test_fig9_at_smoke(smoke_store):
 
 
 def test_progression_animation_at_smoke(smoke_store):
-    html = progression.progression_animation("smoke")
+    html = progression_animation("smoke")
     assert "<input" in html and 'type="range"' in html and html.count("data:image/png") >= 2

@@ -29,7 +29,7 @@ def chromium(*args, timeout=120):
 
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
-    from erl_lite import progression
+    from erl_lite.figures.fig3 import progression_animation
 
     if os.environ.get("ERL_BUILT_PAGE"):
         return Path(os.environ["ERL_BUILT_PAGE"]).resolve()
@@ -38,7 +38,7 @@ def page(tmp_path_factory):
     old = {k: os.environ.get(k) for k in ("ERL_RUN_DIR", "ERL_PROCESSES")}
     os.environ.update(ERL_RUN_DIR=str(tmp / "runs"), ERL_PROCESSES="1")
     try:
-        html = progression.progression_animation("smoke")
+        html = progression_animation("smoke")
     finally:
         for k, v in old.items():
             os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)

@@ -5,7 +5,8 @@
 * :mod:`.lfa`: linear function approximation, a linear critic on phi (Figure 4);
 * :mod:`.control`: a deep actor-critic on phi (Figure 5);
 * :mod:`.protocol`: the representations compared, their normalisation, cached
-  evaluation curves in parallel processes;
-* :mod:`.figures`: Figures 4 and 5.
+  evaluation curves in parallel processes.
+
+Figures 4 and 5 are drawn by :mod:`erl_lite.figures.fig4_fig5`.
 """
 from .task import GOALS, EvalConfig, eval_preset, goal_state, run_episodes, train_agent  # noqa: F401

@@ -10,6 +10,15 @@ re-plot or test it)::
 :func:`make` runs one and writes ``DIR/<name>.png`` and ``DIR/<name>.json``.
 The modules that define figures are listed in :data:`FIGURE_MODULES` and
 imported on first use, so ``figure --list`` names every figure the package has.
+
+One module per paper figure (or pair), each with the function its chapter calls:
+
+* :mod:`.fig3`: Figure 3, the representation through training, and its animation;
+* :mod:`.fig4_fig5`: Figures 4 and 5, actor-critics on each frozen representation;
+* :mod:`.fig6`: Figure 6, the continuous mazes;
+* :mod:`.fig9_fig10`: Figures 9 and 10, the beta' = 0 ablations, with their verdicts;
+* :mod:`.appendix_c`: Appendix C, the switching utility of the boredom term;
+* :mod:`.style`: the one plotting style (colours, maze drawings, bands) they share.
 """
 from __future__ import annotations
 
@@ -21,7 +30,8 @@ from typing import Callable
 from ..config import get_budget
 from ..runs import to_plain
 
-FIGURE_MODULES: tuple[str, ...] = ("erl_lite.progression", "erl_lite.evaluate.figures", "erl_lite.figures.fig6")  # each registers its figures
+FIGURE_MODULES: tuple[str, ...] = ("erl_lite.figures.fig3", "erl_lite.figures.fig4_fig5", "erl_lite.figures.fig6",
+                                   "erl_lite.figures.fig9_fig10")  # each registers its figures
 FIGURES: dict[str, tuple[Callable, str]] = {}
 
 

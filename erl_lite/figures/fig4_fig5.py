@@ -13,10 +13,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .. import plots
-from ..figures import register
-from .protocol import ENVS, LABELS, REPRESENTATIONS, compare, final_returns, get_curves
-from .task import goal_state, load_env, optimal_return
+from ..evaluate.protocol import ENVS, LABELS, REPRESENTATIONS, compare, final_returns, get_curves
+from ..evaluate.task import goal_state, load_env, optimal_return
+from . import register, style
 
 
 def curve_data(curves: dict) -> dict:
@@ -53,14 +52,14 @@ def plot_curves(axes, curves: dict, envs=ENVS, key: str = "return", ylabel: str 
             if (env_name, rep) not in curves:
                 continue
             runs = curves[env_name, rep]
-            plots.plot_band(ax, runs[0]["episodes"], np.stack([c[key] for c in runs]),
-                            plots.COLORS[rep], LABELS[rep], plots.LINESTYLES.get(rep, "-"))
+            style.plot_band(ax, runs[0]["episodes"], np.stack([c[key] for c in runs]),
+                            style.COLORS[rep], LABELS[rep], style.LINESTYLES.get(rep, "-"))
         env = load_env(env_name)
         cfg = next(runs[0]["config"] for (e, _), runs in curves.items() if e == env_name)
         if key == "return":
             ax.axhline(optimal_return(env, goal_state(env, cfg.goal), cfg.start, cfg.gamma),
                        color="k", ls=":", lw=1, label=r"$E[V^*(s_0)]$")
-        ax.set_title(plots.MAZE_TITLES.get(env_name, env_name))
+        ax.set_title(style.MAZE_TITLES.get(env_name, env_name))
         ax.set_xlabel("training episodes")
     axes[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=8)
@@ -72,7 +71,7 @@ def plot_r2(axes, curves: dict, envs=ENVS):
         reps = [r for r in REPRESENTATIONS if (env_name, r) in curves]
         for i, rep in enumerate(reps):
             r2 = np.array([c["r2"] for c in curves[env_name, rep]])
-            ax.bar(i, r2.mean(), color=plots.COLORS[rep], alpha=0.7)
+            ax.bar(i, r2.mean(), color=style.COLORS[rep], alpha=0.7)
             ax.plot(np.full(len(r2), i), r2, "k.", ms=4)
         ax.set_xticks(range(len(reps)))
         ax.set_xticklabels([LABELS[r] for r in reps], rotation=20, ha="right", fontsize=8)
@@ -82,6 +81,7 @@ def plot_r2(axes, curves: dict, envs=ENVS):
 
 @register("fig4", "Figure 4: linear function approximation on each representation, three mazes (+ R^2 of V*)")
 def fig4(budget: str):
+    """Figure 4: learning curves of the linear critic (top), R^2 of V* on each representation (bottom)."""
     curves = get_curves("lfa", budget=budget)
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), gridspec_kw=dict(height_ratios=[3, 2]))
     plot_curves(axes[0], curves)
@@ -93,6 +93,7 @@ def fig4(budget: str):
 
 @register("fig5", "Figure 5: control, a deep actor-critic on each representation, three mazes")
 def fig5(budget: str):
+    """Figure 5: learning curves of the deep actor-critic on each representation."""
     curves = get_curves("control", budget=budget)
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     plot_curves(axes, curves, ylabel="episode return")

@@ -1,6 +1,7 @@
 """One style for every figure of the book: colours per method, maze drawings, bands.
 
-The notebooks and the ``figure`` command both call these functions.
+The figure modules of :mod:`erl_lite.figures` and the chapters both call these
+functions, so every figure draws a method, a maze and a band over seeds alike.
 """
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from .envs.gridworld import GridWorld
+from ..envs.gridworld import GridWorld
 
 # One colour per method or setting, the same in every chapter.
 COLORS = {

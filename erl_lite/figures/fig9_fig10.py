@@ -1,0 +1,113 @@
+"""Figures 9 and 10 (Appendix A): the representation without the boredom term (beta' = 0).
+
+:func:`fig9` (non-uniform prior: does exploration stop?) and :func:`fig10` (uniform
+prior: is phi less dynamics-aware?) compare the beta' = 0 runs of
+:func:`erl_lite.progression.ablation_specs` with the default runs, with the curves
+of Figure 3 (:func:`.fig3.plot_curves`). :func:`describe_exploration` and
+:func:`describe_rank` turn a figure's ``data["summary"]`` into the verdict
+sentences the ablation chapter prints.
+"""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..envs.gridworld import GridWorld
+from ..experiments import get_runs
+from ..progression import (ABLATION_SEEDS, MAZES, ablation_specs, final_numbers, progression_specs,
+                           runs_by_maze, snapshot_table)
+from . import register, style
+from .fig3 import plot_curves
+
+
+def _final_row(fig_axes, by_maze, seed=0, title=""):
+    for ax, maze in zip(fig_axes, MAZES):
+        env = GridWorld.from_name(maze)
+        res = by_maze[maze][seed]
+        style.plot_embedding(ax, res["embedding"], env, s=6, label="BFS dist. from $s_0$")
+        ax.set_title(f"{style.MAZE_TITLES[maze]}{title}, seed {seed}\n"
+                     f"rank {res['metrics']['dynamics_rank']:.2f}, update {int(res['snapshot_updates'][-1])}",
+                     fontsize=9)
+
+
+def _summary(ablation, default):
+    out = {}
+    for maze in MAZES:
+        env = GridWorld.from_name(maze)
+        out[maze] = {
+            "ablation": {s: final_numbers(r, env) for s, r in ablation[maze].items()},
+            "default": {s: final_numbers(r, env) for s, r in default[maze].items()},
+        }
+    return out
+
+
+def _ablation_figure(prior: str, budget: str | None, name: str):
+    specs_ab = ablation_specs(budget, prior)
+    specs_def = progression_specs(budget)
+    runs = get_runs(specs_ab + specs_def)
+    ablation = runs_by_maze(specs_ab, runs[:len(specs_ab)])
+    default = runs_by_maze(specs_def, runs[len(specs_ab):])
+    fig = plt.figure(figsize=(15, 8.5))
+    gs = fig.add_gridspec(2, 6, height_ratios=[1, 0.9], hspace=0.45, wspace=1.2)
+    prior_words = "non-uniform prior" if prior == "nonuniform" else "uniform prior"
+    _final_row([fig.add_subplot(gs[0, 2 * i:2 * i + 2]) for i in range(3)], ablation,
+               title=r" ($\beta'=0$)")
+    ax_reach, ax_rank = fig.add_subplot(gs[1, :3]), fig.add_subplot(gs[1, 3:])
+    plot_curves(ax_reach, ax_rank, default, "-", r" ERL")
+    plot_curves(ax_reach, ax_rank, ablation, "--", r" $\beta'=0$")
+    ax_reach.set_title("Exploration (solid: ERL, non-uniform; dashed: $\\beta'=0$, " + prior_words + ")",
+                       fontsize=10)
+    ax_rank.set_title("Dynamics rank (solid: ERL; dashed: $\\beta'=0$)", fontsize=10)
+    ax_rank.legend(fontsize=7, loc="lower right", ncol=2)
+    fig.suptitle(f"{name}: representations learned without the boredom term ($\\beta' = 0$), {prior_words}",
+                 y=0.99)
+    data = {"prior": prior, "seeds": {m: list(ABLATION_SEEDS[m]) for m in MAZES},
+            "summary": _summary(ablation, default),
+            "ablation": {m: {s: snapshot_table(r, GridWorld.from_name(m)) for s, r in ablation[m].items()}
+                         for m in MAZES}}
+    return fig, data
+
+
+@register("fig9", "Figure 9: beta' = 0 in the non-uniform prior (does exploration stop?)")
+def fig9(budget: str | None = None):
+    """Figure 9 (Appendix A.1): without boredom, non-uniform prior, against the default runs."""
+    return _ablation_figure("nonuniform", budget, "Figure 9")
+
+
+@register("fig10", "Figure 10: beta' = 0 in the uniform prior (dynamics-awareness)")
+def fig10(budget: str | None = None):
+    """Figure 10 (Appendix A.2): without boredom, uniform prior, against the default runs."""
+    return _ablation_figure("uniform", budget, "Figure 10")
+
+
+def mean_over_seeds(summary: dict, maze: str, which: str, key: str) -> float:
+    """Mean of one final number over the seeds of ``summary[maze][which]``."""
+    return float(np.mean([v[key] for v in summary[maze][which].values()]))
+
+
+def describe_exploration(summary: dict, maze: str, margin: float = 0.1) -> str:
+    """One sentence, from the numbers, on whether the ablation explored less than ERL (Figure 9).
+
+    Compares the reach so far (fraction of the furthest BFS distance, mean over seeds) of the
+    beta' = 0 runs with the default runs; a difference within ``margin`` counts as no effect.
+    """
+    ab, de = (mean_over_seeds(summary, maze, w, "reach_fraction") for w in ("ablation", "default"))
+    cov_ab, cov_de = (mean_over_seeds(summary, maze, w, "coverage") for w in ("ablation", "default"))
+    n = len(summary[maze]["ablation"])
+    verdict = ("exploration stopped short without boredom, as the paper reports" if ab < de - margin else
+               "it got further without boredom, against the paper" if ab > de + margin else
+               f"within {margin:.0%} of ERL: we do not see the paper's effect here")
+    return (f"{style.MAZE_TITLES[maze]}: beta'=0 reached {ab:.0%} of the furthest distance "
+            f"(mean of {n} seed{'s' if n > 1 else ''}; coverage {cov_ab:.0%}), ERL {de:.0%} "
+            f"(coverage {cov_de:.0%}): {verdict}.")
+
+
+def describe_rank(summary: dict, maze: str, margin: float = 0.05) -> str:
+    """One sentence, from the numbers, on the ablation's dynamics rank against ERL's (Figure 10)."""
+    ab, de = (mean_over_seeds(summary, maze, w, "dynamics_rank") for w in ("ablation", "default"))
+    n = len(summary[maze]["ablation"])
+    verdict = ("less dynamics-aware without boredom, as the paper reports" if ab < de - margin else
+               "more dynamics-aware without boredom, against the paper" if ab > de + margin else
+               f"the same within {margin}: no effect of the boredom term here")
+    return (f"{style.MAZE_TITLES[maze]}: dynamics rank {ab:.2f} with beta'=0 "
+            f"(mean of {n} seed{'s' if n > 1 else ''}) against {de:.2f} for ERL: {verdict}.")
