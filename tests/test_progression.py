@@ -6,7 +6,7 @@ import pytest
 from erl_lite import figures, progression
 from erl_lite.envs.gridworld import GridWorld
 from erl_lite.experiments import get_runs, spec
-from erl_lite.figures import appendix_c, fig9_fig10
+from erl_lite.figures import appendix_c, fig9_fig10, style
 from erl_lite.figures.fig3 import progression_animation
 
 CORRIDOR = GridWorld.from_ascii("#######\n#S....#\n#######")  # states 0..4, s0 = 0, furthest 4
@@ -143,8 +143,26 @@ def test_fig3_panels_and_curves(smoke_store):
     expected = [f"update {u}\nrank {r:.2f}" for m in progression.MAZES
                 for u, r in zip(data[m][0]["updates"], data[m][0]["dynamics_rank"])]
     assert [ax.get_title() for ax in snap_axes] == expected
-    assert [ax.get_ylabel().split("\n")[0] for ax in snap_axes if ax.get_ylabel()] == \
-        ["U-maze", "T-maze", "4-rooms"]
+    # laid out to be read at the book's column width: one figure about 8 in wide, one subfigure
+    # per maze with its panels in rows of five, of one size, and a colour bar for the BFS distance
+    assert fig.get_figwidth() <= 8.5 and len(fig.subfigs) == len(progression.MAZES) + 1
+    for sub, maze in zip(fig.subfigs, progression.MAZES):
+        assert sub.get_suptitle().startswith(f"{style.MAZE_TITLES[maze]} (seed 0)")
+        panels = [ax for ax in sub.axes if ax.get_title().startswith("update ")]
+        n = len(data[maze][0]["updates"])
+        assert len(panels) == n
+        specs = [ax.get_subplotspec() for ax in panels]
+        assert [(ss.rowspan.start, ss.colspan.start) for ss in specs] == [(i // 5, i % 5) for i in range(n)]
+        assert all(ax.get_subplotspec().get_gridspec().get_geometry() == (-(-n // 5), 5) for ax in panels)
+        (colorbar,) = [ax for ax in sub.axes if ax not in panels]
+        assert colorbar.get_ylabel() == "BFS distance\nfrom $s_0$ (steps)"
+        (scatter, _) = panels[0].collections  # the states, then s0
+        assert scatter.get_cmap().name == style.DISTANCE_CMAP
+        env = GridWorld.from_name(maze)
+        np.testing.assert_array_equal(scatter.get_array(), env.distances(env.start))
+    fig.canvas.draw()
+    width = min(ax.get_window_extent().width for ax in snap_axes) / fig.dpi
+    assert width >= fig.get_figwidth() / 7  # each panel at least a seventh of the figure's width
     # the two curves: one line per maze, the mean over seeds 0, 1, 2 of what the history says
     (ax_reach,), (ax_rank,) = axes_by_ylabel(fig, "furthest state"), axes_by_ylabel(fig, "dynamics rank")
     assert ax_reach.get_xlabel() == ax_rank.get_xlabel() == "update"

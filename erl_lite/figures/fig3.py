@@ -1,9 +1,10 @@
 """Figure 3: the representation through training on the three mazes, with reach and dynamics rank.
 
 :func:`fig3` (``python -m erl_lite figure fig3``; the progression chapter calls it)
-draws the snapshots of phi through training (seed 0), one row per maze, over the
-reach and dynamics-rank curves of seeds 0, 1, 2; :func:`progression_animation` is
-the same snapshots as an HTML animation that works offline. :func:`plot_curves` is
+draws the snapshots of phi through training (seed 0), per maze two rows of five with a
+colour bar (the BFS distance from s0), over the reach and dynamics-rank curves of
+seeds 0, 1, 2, as one tall figure the width of the book's text column;
+:func:`progression_animation` is the same snapshots as an HTML animation that works offline. :func:`plot_curves` is
 shared with Figures 9 and 10 (:mod:`.fig9_fig10`). The runs and the per-run numbers
 come from :mod:`erl_lite.progression`.
 """
@@ -19,23 +20,34 @@ from ..progression import MAZES, history_array, progression_specs, reach_so_far,
 from . import register, style
 
 
-def _snapshot_grid(fig, gs_rows, by_maze, seed=0, max_cols=10):
-    """Rows of embeddings through training (one row per maze), one shared colour bar per row."""
+def _snapshot_grid(subfigs, by_maze, seed=0, max_cols=10, per_row=5):
+    """The embeddings through training, one subfigure per maze: rows of ``per_row`` snapshots, one colour bar.
+
+    Each panel is titled with its update and the dynamics rank there; each maze's subfigure
+    has the maze as its title and a colour bar for the BFS distance from s0 (the same for
+    every snapshot of that maze). Returns the panels of each maze, in order.
+    """
     axes_rows = []
-    for row, maze in zip(gs_rows, by_maze):
+    for sub, maze in zip(subfigs, by_maze):
         env = GridWorld.from_name(maze)
         res = by_maze[maze][seed]
         snaps, ups = res["snapshots"], res["snapshot_updates"]
         cols = np.unique(np.linspace(0, len(snaps) - 1, min(max_cols, len(snaps))).round().astype(int))
-        axes = [fig.add_subplot(row[j]) for j in range(len(cols))]
+        nrows = -(-len(cols) // per_row)
+        grid = sub.subplots(nrows, per_row, squeeze=False)  # panels of one size, whatever their number
+        axes = list(grid.flat[:len(cols)])
+        for ax in grid.flat[len(cols):]:
+            ax.remove()
         for ax, j in zip(axes, cols):
-            sc = style.plot_embedding(ax, snaps[j], env, colorbar=False, s=5)
-            ax.set_title(f"update {int(ups[j])}\nrank {dynamics_rank(snaps[j], env):.2f}", fontsize=8)
+            sc = style.plot_embedding(ax, snaps[j], env, colorbar=False, s=9)
+            ax.set_title(f"update {int(ups[j])}\nrank {dynamics_rank(snaps[j], env):.2f}", fontsize=9)
             ax.set_xticks([]), ax.set_yticks([])
             ax.set_xlabel(""), ax.set_ylabel("")
-        axes[0].set_ylabel(f"{style.MAZE_TITLES[maze]}\n(seed {seed})")
-        cb = fig.colorbar(sc, ax=axes, fraction=0.015, pad=0.01)
-        cb.set_label("BFS distance\nfrom $s_0$ (steps)", fontsize=8)
+        sub.suptitle(f"{style.MAZE_TITLES[maze]} (seed {seed}): $\\phi$ at {len(cols)} points of training",
+                     fontsize=11, fontweight="bold")
+        cb = sub.colorbar(sc, ax=axes, fraction=0.04, pad=0.02, aspect=25)
+        cb.set_label("BFS distance\nfrom $s_0$ (steps)", fontsize=9)
+        cb.ax.tick_params(labelsize=8)
         axes_rows.append(axes)
     return axes_rows
 
@@ -66,19 +78,24 @@ def fig3(budget: str | None = None):
     """Figure 3: snapshots of phi through training (seed 0) and the curves over seeds 0, 1, 2."""
     specs = progression_specs(budget)
     by_maze = runs_by_maze(specs, get_runs(specs))
-    fig = plt.figure(figsize=(16, 11))
-    ncols = max(len(by_maze[m][0]["snapshots"]) for m in MAZES)
-    outer = fig.add_gridspec(2, 1, height_ratios=[3, 1.3], hspace=0.25)
-    top = outer[0].subgridspec(3, min(ncols, 10), wspace=0.1, hspace=0.45)
-    _snapshot_grid(fig, [[top[r, c] for c in range(min(ncols, 10))] for r in range(3)], by_maze)
-    bottom = outer[1].subgridspec(1, 2, wspace=0.25)
-    ax_reach, ax_rank = fig.add_subplot(bottom[0]), fig.add_subplot(bottom[1])
+    # One tall figure, about as wide as the book's text column (8 in, 800 px inline), so
+    # that the page shows it near its own size: per maze two rows of five snapshots with
+    # their colour bar, then the two curves.
+    rows = [-(-min(10, len(by_maze[m][0]["snapshots"])) // 5) for m in by_maze]  # rows of five per maze
+    heights = [0.75 + 1.75 * r for r in rows] + [3.6]  # inches: title and colour bar, panels; curves
+    fig = plt.figure(figsize=(8, sum(heights) + 0.6), layout="constrained")
+    *maze_figs, curve_fig = fig.subfigures(len(heights), 1, height_ratios=heights, hspace=0.02)
+    _snapshot_grid(maze_figs, by_maze)
+    ax_reach, ax_rank = curve_fig.subplots(1, 2)
     plot_curves(ax_reach, ax_rank, by_maze)
-    ax_reach.set_title("Exploration: furthest BFS distance from $s_0$ reached")
-    ax_rank.set_title("Dynamics-awareness of $\\phi$")
-    ax_rank.legend(fontsize=8, loc="lower right")
-    fig.suptitle("Figure 3: the representation through training (ERL, non-uniform prior; $s_0$ red). "
-                 "Curves: mean and 95% band over seeds 0, 1, 2", y=0.995)
+    for ax in (ax_reach, ax_rank):
+        ax.yaxis.label.set_fontsize(9)
+    ax_reach.set_title("Exploration: furthest BFS\ndistance from $s_0$ reached", fontsize=10)
+    ax_rank.set_title("Dynamics-awareness of $\\phi$", fontsize=10)
+    ax_rank.legend(fontsize=8, loc="best")
+    curve_fig.suptitle("Seeds 0, 1, 2: mean and 95% band", fontsize=11, fontweight="bold")
+    fig.suptitle("Figure 3: the representation through training\n"
+                 "(ERL, non-uniform prior; $s_0$ red square; colour: BFS distance from $s_0$)", fontsize=12)
     data = {m: {s: snapshot_table(r, GridWorld.from_name(m)) for s, r in by_maze[m].items()} for m in MAZES}
     return fig, data
 
