@@ -5,6 +5,10 @@ The budget (``smoke``, ``book``, ``paper``) is read in one place,
 ``book``) unless a call names one. Configs are frozen dataclasses whose
 defaults are the paper's Appendix B values; :func:`erl_preset` fills in the
 per-maze values (Appendix B.1.1) and the budget's training length.
+Everything a budget sets (training lengths, seeds, walkers) is a dict keyed by
+budget in the section "Budgets" below, one dict per quantity; the presets here,
+:mod:`erl_lite.skills`, :mod:`erl_lite.coverage` and :mod:`erl_lite.evaluate`
+read it from there.
 
 A config checks itself on construction, so a negative probability, ``c < 1``
 or an unknown key is an error with the field's name, never a silent run.
@@ -27,6 +31,45 @@ def get_budget(name: str | None = None) -> str:
     if budget not in BUDGETS:
         raise ValueError(f"unknown budget {budget!r}; known budgets: {', '.join(BUDGETS)} (set ERL_BUDGET or pass budget=)")
     return budget
+
+
+# --- Budgets: every quantity that depends on the budget, one dict per quantity -------------------
+# The presets below and the modules named in each comment read their budget's value from here.
+
+# Updates of Algorithm 1 on the gridworlds (paper: 700 epochs x 10 updates); erl_preset.
+BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
+# Exceptions per budget and maze, read before BUDGET_UPDATES (the MuJoCo mazes have no other entry).
+# Book: T-maze seed 1 unfolds its second branch late: dynamics rank 0.86 (random pairs 0.78) at 4000
+# updates, 0.92 (0.87) at 5000, 0.97 (0.94) at 6000, 0.99 at 7000; a T-maze update costs about 0.8 of
+# a U-maze one, so 6000 of them take about as long as 4000. AntMaze book budget: one update at N = 32,
+# K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
+BUDGET_UPDATES_BY_MAZE = {
+    "smoke": {"antmaze": 2, "pointmaze": 2},
+    "book": {"tmaze": 6000, "antmaze": 8, "pointmaze": 800},
+    "paper": {"antmaze": 10000, "pointmaze": 10000},
+}
+# Lap-rep's gradient updates per budget (laprep_preset): at the book budget it converges by ~1000
+# updates under the uniform prior (alignment 0.998 from 1000 to 4000), so 2000 suffice and the book's
+# 45 runs cost half.
+LAPREP_BUDGET_UPDATES = {"smoke": 4, "book": 2000, "paper": 7000}
+# Smoke only: fewer snapshots and a row of history per update, so that a tiny run fills every file.
+SMOKE_LOGGING = dict(num_snapshots=2, log_every=1)
+# Smoke only, MuJoCo mazes: a few walkers for a few steps, to run the whole pipeline in seconds (not a
+# training setting); mujoco_preset, and deviations names MUJOCO_SMOKE_REASON for these fields.
+MUJOCO_SMOKE = dict(SMOKE_LOGGING, num_walkers=4, horizon=20, skill_length=10, grid_spacing=1.0)
+MUJOCO_SMOKE_REASON = "smoke budget: a tiny run of the whole pipeline (not a training setting)"
+# Updates of skills.train_skills on a fixed phi (chapters 3 and 4): the chapters' skill runs take seconds.
+SKILL_UPDATES = {"smoke": 5, "book": 400, "paper": 2000}
+# Walkers, longest walk and batches of the random-walk coverage experiment (coverage.coverage_settings).
+COVERAGE_BUDGETS = {
+    "smoke": dict(num_walkers=16, max_length=128, num_batches=20),
+    "book": dict(num_walkers=256, max_length=8192, num_batches=400),
+    "paper": dict(num_walkers=1024, max_length=32768, num_batches=2000),
+}
+# Training batches of 80 episodes of an evaluation agent (evaluate.task.eval_preset).
+EVAL_BUDGET_BATCHES = {"smoke": 3, "book": 300, "paper": 1000}
+# Seeds of the representation and of the evaluation agent (evaluate.protocol.get_curves; the paper: 5 runs).
+EVAL_BUDGET_SEEDS = {"smoke": 2, "book": 5, "paper": 5}
 
 
 @dataclass(frozen=True)
@@ -180,15 +223,6 @@ MAZE_PRESETS = {
 # 4-rooms: the far corner of room 2, rank 0.37 and 0.48); with 2K every seed we ran reached
 # the far end (U-maze rank 0.999, 4-rooms 0.99). Measured in the book's boredom chapter.
 HORIZON_FACTOR = 2
-# Updates of Algorithm 1 per budget (paper: 700 epochs x 10 updates).
-BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
-# Exceptions per budget and maze. Book: T-maze seed 1 unfolds its second branch late: dynamics rank
-# 0.86 (random pairs 0.78) at 4000 updates, 0.92 (0.87) at 5000, 0.97 (0.94) at 6000, 0.99 at 7000;
-# a T-maze update costs about 0.8 of a U-maze one, so 6000 of them take about as long as 4000.
-BUDGET_UPDATES_BY_MAZE = {"book": {"tmaze": 6000}}
-# Lap-rep's gradient updates per budget: at the book budget it converges by ~1000 updates under the
-# uniform prior (alignment 0.998 from 1000 to 4000), so 2000 suffice and the book's 45 runs cost half.
-LAPREP_BUDGET_UPDATES = {"smoke": 4, "book": 2000, "paper": 7000}
 
 
 def layout_preset(furthest: int) -> dict:
@@ -207,7 +241,7 @@ def erl_preset(env: str = "umaze", budget: str | None = None, **overrides) -> ER
     updates = BUDGET_UPDATES_BY_MAZE.get(budget, {}).get(env, BUDGET_UPDATES[budget])
     base.update(env=env, num_updates=updates, horizon=HORIZON_FACTOR * base["horizon"])
     if budget == "smoke":
-        base.update(num_snapshots=2, log_every=1)
+        base.update(SMOKE_LOGGING)
     return replace(ERLConfig(**base), **overrides)
 
 
@@ -295,7 +329,7 @@ def laprep_preset(env: str = "umaze", budget: str | None = None, **overrides) ->
     base = {k: v for k, v in base.items() if k in ("p_reset", "horizon", "num_walkers")}
     base.update(env=env, num_updates=LAPREP_BUDGET_UPDATES[budget])
     if budget == "smoke":
-        base.update(num_snapshots=2, log_every=1)
+        base.update(SMOKE_LOGGING)
     return replace(LapRepConfig(**base), **overrides)
 
 
@@ -440,13 +474,6 @@ MUJOCO_PRESETS = {
     "antmaze": dict(action_scale=0.5, unhealthy="fallen"),
     "pointmaze": dict(horizon=200, skill_length=20, grid_spacing=0.125),
 }
-# smoke: a few walkers for a few steps, to run the whole pipeline in seconds (not a training setting)
-MUJOCO_SMOKE = dict(num_walkers=4, horizon=20, skill_length=10, num_snapshots=2, log_every=1, grid_spacing=1.0)
-BUDGET_UPDATES_BY_MAZE["smoke"] = {"antmaze": 2, "pointmaze": 2}
-# AntMaze book budget: one update at N = 32, K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s
-BUDGET_UPDATES_BY_MAZE["book"].update(antmaze=8, pointmaze=800)
-BUDGET_UPDATES_BY_MAZE["paper"] = {"antmaze": 10000, "pointmaze": 10000}
-MUJOCO_SMOKE_REASON = "smoke budget: a tiny run of the whole pipeline (not a training setting)"
 
 DEPARTURES["MujocoERLConfig"] = {
     "boredom_norm": DEPARTURES["ERLConfig"]["boredom_norm"],

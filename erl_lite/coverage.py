@@ -8,20 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import get_budget
+from .config import COVERAGE_BUDGETS, get_budget
 from .envs.gridworld import GridWorld
 from .envs.priors import make_prior
 
-# Walkers and walk lengths of the coverage experiment, per budget.
-COVERAGE_BUDGETS = {
-    "smoke": dict(num_walkers=16, max_length=128, num_batches=20),
-    "book": dict(num_walkers=256, max_length=8192, num_batches=400),
-    "paper": dict(num_walkers=1024, max_length=32768, num_batches=2000),
-}
-
 
 def coverage_settings(budget: str | None = None) -> dict:
-    """Walkers, longest walk and batches of the coverage experiment at ``budget``."""
+    """Walkers, longest walk and batches of the coverage experiment at ``budget`` (config.COVERAGE_BUDGETS)."""
     return dict(COVERAGE_BUDGETS[get_budget(budget)])
 
 

@@ -3,9 +3,10 @@
 A run is named by its method (``erl`` or ``laprep``), maze, prior, seed, budget
 and config overrides. :func:`get_run` returns the stored result when the run
 store has it and trains it otherwise; :func:`get_runs` does the same for many
-runs at once, training the missing ones in parallel processes (one torch
-thread each: two independent runs use two cores better than one run on two
-threads).
+runs at once, training the missing ones in parallel processes with
+:func:`run_parallel` (one torch thread each: two independent runs use two
+cores better than one run on two threads). The evaluation curves of
+:mod:`erl_lite.evaluate.protocol` go through the same :func:`run_parallel`.
 
 Example::
 
@@ -92,6 +93,33 @@ def default_processes() -> int:
     return int(os.environ.get("ERL_PROCESSES") or min(4, os.cpu_count() or 1))
 
 
+def _one_torch_thread():
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def run_parallel(fn, items: list, processes: int | None = None, progress: bool = True,
+                 desc: str | None = None) -> list:
+    """``[fn(item) for item in items]``, computed ``processes`` at a time; the results in the order of ``items``.
+
+    Each worker is a spawned process with one torch thread; ``fn`` (a module-level function) and the
+    items must pickle. With one process or fewer than two items, everything runs in this process.
+
+    Args:
+        processes: worker processes (default :func:`default_processes`); 1 runs in this process.
+        progress: a bar over the items (in this process: only when there are two or more).
+        desc: the bar's label.
+    """
+    items = list(items)
+    processes = default_processes() if processes is None else processes
+    if processes > 1 and len(items) > 1:
+        ctx = get_context("spawn")  # fork after torch has started its thread pools can hang
+        with ProcessPoolExecutor(min(processes, len(items)), mp_context=ctx, initializer=_one_torch_thread) as pool:
+            return list(tqdm(pool.map(fn, items), total=len(items), desc=desc, disable=not progress))
+    return [fn(item) for item in tqdm(items, desc=desc, disable=not progress or len(items) < 2)]
+
+
 def get_runs(specs: list[dict], processes: int | None = None, progress: bool = True,
              store: RunStore | None = None) -> list[dict]:
     """Results of many runs, in order; the missing ones are trained ``processes`` at a time.
@@ -110,18 +138,10 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
     # longest first (by updates, then steps per update), so that the last workers finish together
     missing.sort(key=lambda m: (m[1].num_updates, m[1].num_walkers * m[1].horizon), reverse=True)
     missing = [s for s, _ in missing]
-    if processes is None:  # smoke runs take less time than starting a worker process
-        processes = 1 if all(s.get("budget") == "smoke" for s in missing) else default_processes()
-    if missing and processes > 1 and len(missing) > 1:
-        ctx = get_context("spawn")  # fork after torch has started its thread pools can hang
-        with ProcessPoolExecutor(min(processes, len(missing)), mp_context=ctx) as pool:
-            jobs = pool.map(_worker, [(s, store.root) for s in missing])
-            for _ in tqdm(jobs, total=len(missing), desc=f"training {len(missing)} runs",
-                          disable=not progress):
-                pass
-    else:
-        for s in tqdm(missing, desc=f"training {len(missing)} runs", disable=not progress or len(missing) < 2):
-            _worker((s, store.root))
+    if processes is None and all(s.get("budget") == "smoke" for s in missing):
+        processes = 1  # smoke runs take less time than starting a worker process
+    run_parallel(_worker, [(s, store.root) for s in missing], processes, progress,
+                 desc=f"training {len(missing)} runs")
     out = []
     for s in specs:
         s = dict(s)

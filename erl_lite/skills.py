@@ -31,18 +31,14 @@ import numpy as np
 import torch
 
 from .agent import HierarchicalAgent, high_level_rewards, low_level_rewards
+from .config import SKILL_UPDATES, get_budget
 from .envs.gridworld import GridWorld
 from .envs.priors import make_prior
 from .networks import one_torch_thread
 
-# Updates of train_skills per budget: the chapters' skill runs take seconds.
-SKILL_UPDATES = {"smoke": 5, "book": 400, "paper": 2000}
-
 
 def skill_updates(budget: str | None = None) -> int:
-    """Updates of :func:`train_skills` for ``budget`` (default ``$ERL_BUDGET``)."""
-    from .config import get_budget
-
+    """Updates of :func:`train_skills` for ``budget`` (default ``$ERL_BUDGET``), from config.SKILL_UPDATES."""
     return SKILL_UPDATES[get_budget(budget)]
 
 

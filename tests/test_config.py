@@ -36,6 +36,17 @@ def test_book_budget_lengths_per_maze():
     assert erl_preset("tmaze", "smoke").num_updates == erl_preset("umaze", "smoke").num_updates
 
 
+def test_every_budget_table_names_every_budget():
+    from erl_lite import config as C
+
+    tables = {name: value for name, value in vars(C).items()
+              if name.isupper() and isinstance(value, dict) and set(value) & set(C.BUDGETS)}
+    assert {"BUDGET_UPDATES", "BUDGET_UPDATES_BY_MAZE", "LAPREP_BUDGET_UPDATES", "SKILL_UPDATES",
+            "COVERAGE_BUDGETS", "EVAL_BUDGET_BATCHES", "EVAL_BUDGET_SEEDS"} <= set(tables)
+    for name, table in tables.items():
+        assert tuple(table) == C.BUDGETS, name
+
+
 def test_preset_for_a_layout_file(tmp_path):
     path = tmp_path / "line.txt"
     path.write_text("#" * 43 + "\n#S" + "." * 40 + "#\n" + "#" * 43 + "\n")

@@ -192,6 +192,20 @@ def test_curves_are_cached(tmp_path, monkeypatch):
     np.testing.assert_array_equal(first["return"], second["return"])
 
 
+def test_parallel_curves_come_back_in_the_order_asked_and_equal_serial_ones(tmp_path):
+    # the curves are computed two processes at a time (experiments.run_parallel) but read in key order
+    kwargs = dict(envs=("tmaze",), representations=("laprep",), seeds=(1, 0), budget="smoke",
+                  progress=False)
+    parallel = protocol.get_curves("lfa", processes=2, store=RunStore(tmp_path / "parallel"), **kwargs)
+    serial = protocol.get_curves("lfa", processes=1, store=RunStore(tmp_path / "serial"), **kwargs)
+    assert list(parallel) == list(serial) == [("tmaze", "laprep")]
+    for key, curves in parallel.items():
+        assert [c["config"].seed for c in curves] == [1, 0]
+        for p, s in zip(curves, serial[key]):
+            np.testing.assert_array_equal(p["return"], s["return"])
+            np.testing.assert_array_equal(p["embedding"], s["embedding"])
+
+
 def test_compare_verdicts():
     curves = {("m", "a"): [{"return": np.array([1.0, 1.0])}, {"return": np.array([0.9, 0.9])}],
               ("m", "b"): [{"return": np.array([0.2, 0.2])}, {"return": np.array([0.3, 0.3])}]}

@@ -1,6 +1,8 @@
+import operator
+
 import numpy as np
 
-from erl_lite.experiments import get_run, get_runs, spec
+from erl_lite.experiments import get_run, get_runs, run_parallel, spec
 from erl_lite.runs import RunStore
 
 
@@ -17,3 +19,10 @@ def test_parallel_runs_come_back_in_the_order_asked_and_equal_serial_ones(tmp_pa
         assert r["config"]["config"]["seed"] == s["seed"]
         serial = get_run(method, env, progress=False, store=RunStore(tmp_path / "serial"), **s)
         assert np.array_equal(r["embedding"], serial["embedding"])
+
+
+def test_run_parallel_returns_results_in_the_order_of_the_items():
+    items = [3, 1, 4, 1, 5]
+    assert run_parallel(operator.neg, items, processes=2, progress=False) == [-3, -1, -4, -1, -5]
+    assert run_parallel(operator.neg, items, processes=1, progress=False) == [-3, -1, -4, -1, -5]
+    assert run_parallel(operator.neg, [], progress=False) == []

@@ -18,7 +18,8 @@ Evaluation curves are cached in the run store like representations: the
 :class:`~erl_lite.evaluate.task.EvalConfig` names the representation by its
 run-store id, which covers the representation's whole config and the package
 version, so a retrained representation gets new curves. Missing curves are
-computed in parallel processes (spawn, one torch thread each).
+computed in parallel processes by :func:`erl_lite.experiments.run_parallel`
+(spawn, one torch thread each), as the representations are.
 
 Example::
 
@@ -28,19 +29,17 @@ Example::
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from .. import config as C
-from ..experiments import default_processes, get_runs, make_config, spec
+from ..experiments import get_runs, make_config, run_parallel, spec
 from ..runs import RunStore, write_json
 from .control import DeepAgent
 from .lfa import LinearCriticAgent, value_fit_r2
-from .task import BUDGET_SEEDS, EvalConfig, eval_preset, goal_state, load_env, train_agent
+from .task import EvalConfig, eval_preset, goal_state, load_env, train_agent
 
 # name -> the representation run (experiments.spec arguments) it stands for.
 REPRESENTATIONS = {
@@ -110,10 +109,6 @@ def get_curve(cfg: EvalConfig, embedding: np.ndarray, store: RunStore | None = N
     return out
 
 
-def _init_worker():
-    torch.set_num_threads(1)
-
-
 def _worker(item):
     cfg, embedding, root = item
     get_curve(cfg, embedding, RunStore(root))
@@ -137,11 +132,9 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
         {(env, representation): [curve dict per seed]}, each curve with the keys of
         :func:`erl_lite.evaluate.task.train_agent` plus ``embedding``, ``r2`` (V* fit) and ``config``.
     """
-    from tqdm.auto import tqdm
-
     budget = C.get_budget(budget)
     store = RunStore() if store is None else store
-    seeds = range(BUDGET_SEEDS[budget]) if seeds is None else seeds
+    seeds = range(C.EVAL_BUDGET_SEEDS[budget]) if seeds is None else seeds
     if processes is None and budget == "smoke":
         processes = 1  # smoke runs take milliseconds; starting a process (importing torch) takes seconds
     keys = [(e, r, s) for e in envs for r in representations for s in seeds]
@@ -156,16 +149,7 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
         cfg = eval_preset(agent, e, budget, representation=rep_id, seed=s, **overrides)
         items.append((cfg, run["embedding"]))
     missing = [(cfg, emb, store.root) for cfg, emb in items if not store.has(cfg, kind=f"eval-{agent}")]
-    processes = default_processes() if processes is None else processes
-    desc = f"{agent}: {len(missing)} evaluation runs"
-    if missing and processes > 1 and len(missing) > 1:
-        ctx = get_context("spawn")
-        with ProcessPoolExecutor(min(processes, len(missing)), mp_context=ctx, initializer=_init_worker) as pool:
-            for _ in tqdm(pool.map(_worker, missing), total=len(missing), desc=desc, disable=not progress):
-                pass
-    else:
-        for item in tqdm(missing, desc=desc, disable=not progress or len(missing) < 2):
-            _worker(item)
+    run_parallel(_worker, missing, processes, progress, desc=f"{agent}: {len(missing)} evaluation runs")
     out: dict = {}
     for (e, r, s), (cfg, emb) in zip(keys, items):
         curve = get_curve(cfg, emb, store)

@@ -25,7 +25,8 @@ import numpy as np
 import torch
 
 from ..agent import mc_returns, softmax
-from ..config import check_choice, check_non_negative, check_positive_int, get_budget, replace
+from ..config import (EVAL_BUDGET_BATCHES, check_choice, check_non_negative, check_positive_int, get_budget,
+                      replace)
 from ..envs.gridworld import MAP_NAMES, GridWorld
 from ..networks import one_torch_thread
 
@@ -34,11 +35,6 @@ from ..networks import one_torch_thread
 # s0), the far (right) end of the T-maze's top bar (41 steps) and the far corner of the fourth room
 # of 4-rooms (56 steps).
 GOALS = {"umaze": (1, 1), "tmaze": (1, 41), "fourrooms": (25, 21)}
-
-# Training batches of 80 episodes per budget.
-BUDGET_BATCHES = {"smoke": 3, "book": 300, "paper": 1000}
-# Seeds per budget (the paper: 5 runs).
-BUDGET_SEEDS = {"smoke": 2, "book": 5, "paper": 5}
 
 
 @dataclass(frozen=True)
@@ -96,9 +92,10 @@ class EvalConfig:
 
 
 def eval_preset(agent: str = "lfa", env: str = "umaze", budget: str | None = None, **overrides) -> EvalConfig:
-    """The evaluation config of ``agent`` on ``env`` at ``budget`` (number of batches), then ``overrides``."""
+    """The evaluation config of ``agent`` on ``env`` at ``budget`` (batches: config.EVAL_BUDGET_BATCHES), then
+    ``overrides``."""
     budget = get_budget(budget)
-    return replace(EvalConfig(agent=agent, env=env, num_batches=BUDGET_BATCHES[budget]), **overrides)
+    return replace(EvalConfig(agent=agent, env=env, num_batches=EVAL_BUDGET_BATCHES[budget]), **overrides)
 
 
 def load_env(name: str) -> GridWorld:
