@@ -498,7 +498,9 @@ def mujoco_preset(env: str = "antmaze", budget: str | None = None, **overrides) 
     budget = get_budget(budget)
     if env not in MUJOCO_PRESETS:
         raise ValueError(f"unknown MuJoCo maze {env!r}; known: {', '.join(MUJOCO_ENVS)}")
-    base = dict(MUJOCO_PRESETS[env], env=env, num_updates=BUDGET_UPDATES_BY_MAZE[budget][env])
+    updates = BUDGET_UPDATES_BY_MAZE[budget][env]
+    # log every 10 updates, but at least 4 rows for a short run (the book's 8 AntMaze updates)
+    base = dict(MUJOCO_PRESETS[env], env=env, num_updates=updates, log_every=min(10, max(1, updates // 4)))
     if budget == "smoke":
         base.update(MUJOCO_SMOKE)
     return replace(MujocoERLConfig(**base), **overrides)

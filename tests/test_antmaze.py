@@ -215,3 +215,10 @@ def test_antmaze_verdicts_follow_their_numbers():
     text = antmaze_verdict(bad, random_resets=2.0, paper_random_resets=20.0)
     assert text.count("not met") == 3 and "has not learned to walk" in text
     assert "1.0 resets per 1000 steps (faithful 10.0)" in departures_verdict({"f": bad, "d": good})
+
+
+@pytest.mark.parametrize("budget", ["smoke", "book", "paper"])
+def test_every_budget_logs_a_history(budget):
+    for env in ("antmaze", "pointmaze"):
+        cfg = erl_preset(env, budget)
+        assert cfg.num_updates // cfg.log_every >= 2  # the chapter's curves and tables need rows
