@@ -22,7 +22,7 @@ import numpy as np
 
 from .mujoco_maze import (NUM_ACTION_VALUES, U_MAZE, BatchedMaze, Corridor, MazeGeometry,  # noqa: F401
                           MazeTask, action_values, apply_prior, coverage_cells, draw_maze,
-                          random_walk, remove_generated_xml, render_frame)
+                          random_walk, make_gym_maze, render_frame)
 
 ENV_ID = "AntMaze_UMaze-v5"
 MAZE_SIZE_SCALING = 4.0  # metres per cell (AntMazeEnv passes maze_size_scaling=4)
@@ -58,14 +58,8 @@ class AntMazeTask(MazeTask):
 
 def make_gym_env(**kwargs):
     """gymnasium-robotics' ``AntMaze_UMaze-v5`` with contact forces off (27-dim observation)."""
-    import gymnasium as gym
-    import gymnasium_robotics
-
-    gym.register_envs(gymnasium_robotics)
     kwargs.setdefault("include_cfrc_ext_in_observation", False)
-    env = gym.make(ENV_ID, **kwargs)
-    remove_generated_xml(env)  # the model is loaded by now
-    return env
+    return make_gym_maze(ENV_ID, **kwargs)
 
 
 class BatchedAnts(BatchedMaze):

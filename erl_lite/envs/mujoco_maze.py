@@ -394,6 +394,25 @@ class BatchedMaze:
             self._pool = None
 
 
+def make_gym_maze(env_id: str, **kwargs):
+    """``gym.make(env_id)`` of a gymnasium-robotics maze, without its temporary MJCF file.
+
+    gymnasium-robotics prints a notice about its Adroit hand environments to stderr when it is
+    first imported; it does not concern the mazes, so the import keeps it out of the chapters.
+    """
+    import contextlib
+    import io
+
+    import gymnasium as gym
+
+    with contextlib.redirect_stderr(io.StringIO()):
+        import gymnasium_robotics
+    gym.register_envs(gymnasium_robotics)
+    env = gym.make(env_id, **kwargs)
+    remove_generated_xml(env)  # the model is loaded by now
+    return env
+
+
 def remove_generated_xml(env) -> None:
     """gymnasium-robotics writes the maze's MJCF to a new temp file on every make and never deletes it."""
     xml = getattr(env.unwrapped, "tmp_xml_file_path", None)

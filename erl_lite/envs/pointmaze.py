@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .mujoco_maze import U_MAZE, BatchedMaze, MazeGeometry, MazeTask, remove_generated_xml
+from .mujoco_maze import U_MAZE, BatchedMaze, MazeGeometry, MazeTask, make_gym_maze
 
 ENV_ID = "PointMaze_UMaze-v3"
 MAZE_SIZE_SCALING = 1.0  # metres per cell (PointMazeEnv passes maze_size_scaling=1)
@@ -41,13 +41,7 @@ class PointMazeTask(MazeTask):
 
 def make_gym_env(**kwargs):
     """gymnasium-robotics' ``PointMaze_UMaze-v3``."""
-    import gymnasium as gym
-    import gymnasium_robotics
-
-    gym.register_envs(gymnasium_robotics)
-    env = gym.make(ENV_ID, **kwargs)
-    remove_generated_xml(env)
-    return env
+    return make_gym_maze(ENV_ID, **kwargs)
 
 
 class BatchedPoints(BatchedMaze):
