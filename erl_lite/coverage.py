@@ -3,6 +3,13 @@
 A uniformly random walk of n steps from s0 spreads over about sqrt(n) cells of
 a corridor, so data collected from a fixed start stays near it. These
 functions measure that on the batched walkers, and fit the exponent.
+
+Coverage here means the states that plain random walks visit, with no learning
+(chapter 1, ``book/01_nonuniform_prior``). Not the coverage logged during
+training: on a gridworld, :class:`erl_lite.metrics.CoverageTracker` (fraction of
+states visited in the last updates); in a MuJoCo maze, the fraction of
+free-space cells visited since the start
+(:func:`erl_lite.envs.mujoco_maze.coverage_cells`).
 """
 from __future__ import annotations
 
@@ -26,7 +33,11 @@ def walk_lengths(max_length: int, per_octave: int = 2) -> np.ndarray:
 
 def random_walk_coverage(env: GridWorld, starts: np.ndarray, lengths: np.ndarray,
                          rng: np.random.Generator) -> dict:
-    """Coverage of N random walks, measured after each number of steps in ``lengths``.
+    """Random-walk coverage (chapter 1): what N uniformly random walks visit after each number of steps in ``lengths``.
+
+    Each walk counts from its own start; no learning, no window (compare
+    :class:`erl_lite.metrics.CoverageTracker` and
+    :func:`erl_lite.envs.mujoco_maze.coverage_cells`, the coverages logged in training).
 
     Args:
         starts: [N] start states, one per walker.

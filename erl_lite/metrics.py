@@ -3,7 +3,9 @@
 * :func:`dynamics_rank`: Spearman correlation between ``||phi(s) - phi(s0)||``
   and the BFS distance from s0 (does the representation order states as the
   dynamics do?), and :func:`pairwise_rank` over random state pairs.
-* :func:`reach`, :class:`CoverageTracker`: how far exploration got.
+* :func:`reach`, :func:`reach_so_far`, :class:`CoverageTracker`: how far
+  exploration got (per batch, the running maximum over a run's history, the
+  fraction of states visited lately).
 * :func:`value_iteration`, :func:`value_r2`: V* of a goal-reaching task and how
   well a linear function of the representation fits it.
 * :func:`laplacian_eigenvectors`, :func:`subspace_alignment`: the exact
@@ -13,12 +15,27 @@
   explored region alone, and how much features move when that region grows
   (the paper's footnote 1; the contrastive chapter, ``book/02_contrastive``).
 * :func:`spread`: the size of a representation.
+* :func:`switching_utility`: Appendix C, the boredom term against a random
+  walk's step in phi, read from a run (the ablation chapter, ``book/07_ablations``).
+
+Three things in the package are called coverage; they are different measures:
+
+* :class:`CoverageTracker` (here): fraction of a gridworld's states visited
+  during the last ``window`` updates of training, logged as ``coverage`` in a
+  gridworld run's history and metrics;
+* :func:`erl_lite.coverage.random_walk_coverage`: distinct states and union of
+  the states visited by plain random walks of n steps, no learning (chapter 1);
+* :func:`erl_lite.envs.mujoco_maze.coverage_cells` and
+  :func:`~erl_lite.envs.mujoco_maze.cells_visited`: in a MuJoCo maze, the
+  fraction of free-space cells visited at any time since the start of training,
+  logged as ``coverage`` in a PointMaze or AntMaze run.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .envs.gridworld import GridWorld
+from .runs import history_array
 
 
 def rankdata(x: np.ndarray) -> np.ndarray:
@@ -79,8 +96,30 @@ def reach(trajectories: np.ndarray, env: GridWorld, from_start: np.ndarray | Non
     return int(env.distances(env.start)[trajectories[from_start]].max())
 
 
+def reach_so_far(result: dict, env: GridWorld) -> tuple[np.ndarray, np.ndarray]:
+    """Furthest BFS distance from s0 reached by any batch so far, as a fraction of the maze's furthest.
+
+    Args:
+        result: a run's result; its ``history`` rows carry ``update`` and ``reach``
+            (:func:`reach` of that row's batch, in steps).
+    Returns:
+        (updates [T], fractions [T]): the running maximum of ``reach`` over the T
+        history rows, divided by the largest BFS distance from s0 in ``env``.
+    """
+    x, y = history_array(result, "reach")
+    return x, np.maximum.accumulate(y) / env.distances(env.start).max()
+
+
 class CoverageTracker:
-    """Fraction of states visited during the last ``window`` updates."""
+    """Gridworld coverage during training: the fraction of states visited in the last ``window`` updates.
+
+    A sliding window over updates, not a running total: a state counts if some
+    batch of the last ``window`` :meth:`add` calls visited it. Not the
+    random-walk coverage of chapter 1 (:func:`erl_lite.coverage.random_walk_coverage`,
+    no learning) nor the MuJoCo mazes' fraction of free cells visited since the
+    start (:func:`erl_lite.envs.mujoco_maze.coverage_cells`); the module
+    docstring lists all three.
+    """
 
     def __init__(self, env: GridWorld, window: int = 10):
         if window < 1:
@@ -106,7 +145,7 @@ class CoverageTracker:
 
     @property
     def coverage(self) -> float:
-        """Fraction of states seen at least once in the window."""
+        """Fraction of the env's states seen at least once in the window (0.0 before any :meth:`add`)."""
         return float(self._visits.any(0).mean())
 
 
@@ -217,6 +256,45 @@ def spread(embedding: np.ndarray) -> float:
     """
     e = np.asarray(embedding, float)
     return float(np.sqrt(((e - e.mean(0)) ** 2).sum(1).mean()))
+
+
+def switching_utility(result: dict, env: GridWorld, skill_length: int) -> dict:
+    """Appendix C, measured from a run's history and snapshots.
+
+    Early on a skill is close to a random walk: its entropy is near ln 4 and its
+    boredom term (eq. 5, squared steps) per step is about the attractive term of
+    eq. (4) per random-walk step, so it acts as extra attraction. Later a trained
+    skill moves consistently and its per-step length in phi exceeds a random walk's.
+
+    Args:
+        result: a gridworld run's result: ``history`` rows with ``update``,
+            ``entropy_low``, ``loss_boredom`` and ``reach``; ``snapshot_updates`` [S]
+            and ``snapshots`` [S, n_states, d].
+        skill_length: c, the steps of one skill.
+    Returns:
+        dict of [S] arrays, one entry per snapshot: ``updates``, ``entropy_low`` (the
+        last history row at or before the snapshot, else the first), ``boredom_per_step``
+        (that row's ``loss_boredom`` / c), ``rw_step`` (mean ``||phi(s') - phi(s)||^2``
+        of one uniformly random move, averaged over the states within the reach so
+        far, from the snapshot) and ``ratio`` (``boredom_per_step / rw_step``).
+    """
+    x, ent = history_array(result, "entropy_low")
+    _, bored = history_array(result, "loss_boredom")
+    _, reach = history_array(result, "reach")
+    best = np.maximum.accumulate(reach)
+    dist = env.distances(env.start)
+    out = dict(updates=[], entropy_low=[], boredom_per_step=[], rw_step=[])
+    for u, e in zip(result["snapshot_updates"], result["snapshots"]):
+        i = max(int(np.searchsorted(x, u, side="right")) - 1, 0)
+        seen = dist <= best[i]
+        step = ((e[env.transitions] - e[:, None, :]) ** 2).sum(-1).mean(1)  # [n]: E_a ||phi(s') - phi(s)||^2
+        out["updates"].append(int(u))
+        out["entropy_low"].append(float(ent[i]))
+        out["boredom_per_step"].append(float(bored[i]) / skill_length)
+        out["rw_step"].append(float(step[seen].mean()))
+    out = {k: np.array(v) for k, v in out.items()}
+    out["ratio"] = out["boredom_per_step"] / np.maximum(out["rw_step"], 1e-12)
+    return out
 
 
 def _check_embedding(embedding, env: GridWorld) -> np.ndarray:

@@ -8,9 +8,10 @@ Every run comes from :func:`erl_lite.experiments.get_runs`:
   and in the uniform prior (Figure 10), with :data:`ABLATION_SEEDS` (3 seeds on the
   U-maze, 1 on the others, to fit the book's time budget).
 
-Per run, :func:`reach_so_far`, :func:`snapshot_table` and :func:`final_numbers`
-read the history and the snapshots: the numbers that Figures 3, 9 and 10 plot and
-return as data (:mod:`erl_lite.figures.fig3`, :mod:`erl_lite.figures.fig9_fig10`).
+Per run, :func:`snapshot_table` and :func:`final_numbers` (with
+:func:`erl_lite.metrics.reach_so_far`) read the history and the snapshots: the
+numbers that Figures 3, 9 and 10 plot and return as data
+(:mod:`erl_lite.figures.fig3`, :mod:`erl_lite.figures.fig9_fig10`).
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ import numpy as np
 
 from .envs.gridworld import GridWorld
 from .experiments import spec
-from .metrics import dynamics_rank, spread
+from .metrics import dynamics_rank, reach_so_far, spread
+from .runs import history_array
 
 MAZES = ("umaze", "tmaze", "fourrooms")
 SEEDS = (0, 1, 2)
@@ -56,18 +58,6 @@ def runs_by_maze(specs: list[dict], runs: list[dict]) -> dict:
 
 
 # --- per-run numbers --------------------------------------------------------------------------
-def history_array(result: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """(updates [T], values [T]) of one history column."""
-    rows = result["history"]
-    return np.array([r["update"] for r in rows]), np.array([r[key] for r in rows], float)
-
-
-def reach_so_far(result: dict, env: GridWorld) -> tuple[np.ndarray, np.ndarray]:
-    """(updates, furthest BFS distance from s0 reached by any batch so far / the maze's furthest)."""
-    x, y = history_array(result, "reach")
-    return x, np.maximum.accumulate(y) / env.distances(env.start).max()
-
-
 def snapshot_table(result: dict, env: GridWorld) -> dict:
     """Per snapshot: update, dynamics rank of the snapshot, reach so far (steps), embedding (list)."""
     x, reach = history_array(result, "reach")

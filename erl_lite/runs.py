@@ -176,6 +176,12 @@ def load_result(path: str | os.PathLike) -> dict:
     return out
 
 
+def history_array(result: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """(updates [T], values [T]) of one column of a result's ``history`` (T logged rows)."""
+    rows = result["history"]
+    return np.array([r["update"] for r in rows]), np.array([r[key] for r in rows], float)
+
+
 def _atomic_save(path: Path, save: Callable) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:

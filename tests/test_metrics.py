@@ -3,8 +3,8 @@ import pytest
 
 from erl_lite import (CoverageTracker, GridWorld, dynamics_rank, laplacian_eigenvectors,
                       pairwise_rank, reach, spearman, subspace_alignment, value_iteration, value_r2)
-from erl_lite.metrics import (random_walk_matrix, rankdata, region_eigenvectors, relative_change,
-                              spread)
+from erl_lite.metrics import (random_walk_matrix, rankdata, reach_so_far, region_eigenvectors,
+                              relative_change, spread, switching_utility)
 
 CORRIDOR = "#" * 12 + "\n#S" + "." * 9 + "#\n" + "#" * 12  # 10 cells in a row
 
@@ -146,3 +146,28 @@ def test_spread_by_hand():
     assert spread(e) == pytest.approx(np.sqrt(8 / 5))
     assert spread(e + 7.0) == pytest.approx(spread(e)) and spread(3 * e) == pytest.approx(3 * spread(e))
     assert spread(np.ones((4, 3))) == 0.0
+
+
+def test_reach_so_far_by_hand():
+    env = GridWorld.from_ascii(CORRIDOR)  # furthest state: 9 steps from s0
+    result = dict(history=[dict(update=u, reach=r) for u, r in ((10, 3), (20, 0), (30, 9), (40, 6))])
+    x, frac = reach_so_far(result, env)
+    assert x.tolist() == [10, 20, 30, 40]
+    assert frac == pytest.approx([3 / 9, 3 / 9, 1.0, 1.0])  # running maximum 3, 3, 9, 9 over 9
+
+
+def test_switching_utility_by_hand():
+    env = GridWorld.from_ascii("#####\n#S..#\n#####")  # states 0, 1, 2; s0 = 0
+    rows = ((1, 0, 1.2, 4.0), (2, 2, 1.1, 6.0), (3, 1, 1.0, 8.0))  # update, reach, entropy_low, loss_boredom
+    history = [dict(update=u, reach=r, entropy_low=h, loss_boredom=b) for u, r, h, b in rows]
+    line = np.stack([np.arange(3.0), np.zeros(3)], 1)  # phi(s) = (s, 0)
+    result = dict(history=history, snapshot_updates=np.array([0, 2, 3]), snapshots=np.stack([line, line, 2 * line]))
+    out = switching_utility(result, env, skill_length=2)
+    # update 0 precedes every row: the first row is read; updates 2 and 3 read their own rows
+    assert out["updates"].tolist() == [0, 2, 3]
+    assert out["entropy_low"] == pytest.approx([1.2, 1.1, 1.0])
+    assert out["boredom_per_step"] == pytest.approx([2.0, 3.0, 4.0])  # loss_boredom / c
+    # mean over the 4 moves of ||phi(s') - phi(s)||^2 with phi(s) = s: the ends move in 1 of 4 (1/4),
+    # the middle in 2 of 4 (1/2). Reach so far 0, 2, 2 (the running maximum): state 0 alone, then all three
+    assert out["rw_step"] == pytest.approx([1 / 4, (1 / 4 + 1 / 2 + 1 / 4) / 3, 4 * (1 / 4 + 1 / 2 + 1 / 4) / 3])
+    assert out["ratio"] == pytest.approx([8.0, 9.0, 3.0])

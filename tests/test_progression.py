@@ -6,7 +6,7 @@ import pytest
 from erl_lite import figures, progression
 from erl_lite.envs.gridworld import GridWorld
 from erl_lite.experiments import get_runs, spec
-from erl_lite.figures import appendix_c, fig9_fig10, style
+from erl_lite.figures import fig9_fig10, style
 from erl_lite.figures.fig3 import progression_animation
 
 CORRIDOR = GridWorld.from_ascii("#######\n#S....#\n#######")  # states 0..4, s0 = 0, furthest 4
@@ -18,11 +18,6 @@ def fake_result():
                for u, r in ((1, 1), (2, 3), (3, 2), (4, 2))]
     return dict(snapshots=snaps, snapshot_updates=np.array([2, 4]), history=history,
                 embedding=snaps[-1], metrics=dict(dynamics_rank=1.0, coverage=0.8))
-
-
-def test_reach_so_far_is_the_running_maximum_by_hand():
-    x, frac = progression.reach_so_far(fake_result(), CORRIDOR)
-    assert x.tolist() == [1, 2, 3, 4] and frac.tolist() == [0.25, 0.75, 0.75, 0.75]
 
 
 def test_snapshot_table_by_hand():
@@ -37,16 +32,6 @@ def test_final_numbers_by_hand():
     out = progression.final_numbers(fake_result(), CORRIDOR)
     assert out["reach_fraction"] == 0.75 and out["coverage"] == 0.8
     assert out["spread"] == pytest.approx(np.sqrt(8.0))  # positions 0, 2, 4, 6, 8: rms distance to 4
-
-
-def test_switching_utility_by_hand():
-    res = fake_result()
-    out = appendix_c.switching_utility(res, CORRIDOR, skill_length=3)
-    assert out["updates"].tolist() == [2, 4] and out["boredom_per_step"].tolist() == [1.0, 1.0]
-    # snapshot 1: phi(s) = s; explored states: distance <= 3. Mean over the 4 moves of ||phi(s')-phi(s)||^2
-    step = np.array([(1 + 0 + 0 + 0) / 4] + [(1 + 1) / 4] * 3)  # left end bumps left/up/down
-    assert out["rw_step"][0] == pytest.approx(step.mean())
-    assert out["rw_step"][1] == pytest.approx(4 * step.mean())  # phi scaled by 2
 
 
 def summary(ab_reach, de_reach, ab_rank, de_rank):

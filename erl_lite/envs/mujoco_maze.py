@@ -220,7 +220,13 @@ class MazeTask:
 
 
 def coverage_cells(task: MazeTask, size: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Free-space cells of ``size`` m (default: a quarter of a maze cell) used for coverage.
+    """Free-space cells of ``size`` m (default: a quarter of a maze cell) for a MuJoCo run's coverage.
+
+    A MuJoCo run's ``coverage`` is the fraction of these cells that any walker's
+    (x, y) has lain in (:func:`cells_visited`) since the start of training, a
+    running total. Not the gridworld's :class:`erl_lite.metrics.CoverageTracker`
+    (fraction of states visited in the last updates) nor chapter 1's
+    :func:`erl_lite.coverage.random_walk_coverage` (plain random walks, no learning).
 
     Returns:
         ([C, 2] cell centres, [rows, cols] int map from a cell to its index, -1 on walls).
@@ -236,7 +242,11 @@ def coverage_cells(task: MazeTask, size: float | None = None) -> tuple[np.ndarra
 
 
 def cells_visited(task: MazeTask, index: np.ndarray, xy: np.ndarray, size: float | None = None) -> np.ndarray:
-    """Indices (into :func:`coverage_cells`) of the free cells that the [..., 2] points ``xy`` lie in."""
+    """Indices (into :func:`coverage_cells`) of the free cells that the [..., 2] points ``xy`` lie in.
+
+    The MuJoCo coverage of :func:`coverage_cells`: a run marks these cells visited
+    and logs the fraction of cells marked so far.
+    """
     size = task.geometry.scaling / 4 if size is None else size
     x0, _, y0, _ = task.geometry.extent
     rc = np.floor((np.asarray(xy).reshape(-1, 2) - [x0, y0]) / size).astype(int)

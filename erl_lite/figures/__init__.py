@@ -17,7 +17,6 @@ One module per paper figure (or pair), each with the function its chapter calls:
 * :mod:`.fig4_fig5`: Figures 4 and 5, actor-critics on each frozen representation;
 * :mod:`.fig6`: Figure 6, the continuous mazes;
 * :mod:`.fig9_fig10`: Figures 9 and 10, the beta' = 0 ablations, with their verdicts;
-* :mod:`.appendix_c`: Appendix C, the switching utility of the boredom term;
 * :mod:`.style`: the one plotting style (colours, maze drawings, bands) they share.
 """
 from __future__ import annotations

@@ -15,8 +15,9 @@ import numpy as np
 
 from ..envs.gridworld import GridWorld
 from ..experiments import get_runs, spec
-from ..metrics import dynamics_rank
-from ..progression import MAZES, history_array, progression_specs, reach_so_far, runs_by_maze, snapshot_table
+from ..metrics import dynamics_rank, reach_so_far
+from ..progression import MAZES, progression_specs, runs_by_maze, snapshot_table
+from ..runs import history_array
 from . import register, style
 
 
