@@ -117,7 +117,8 @@ def pointmaze_targets_table(rows: list[dict]) -> str:
 
 HISTORY_PANELS = (("dynamics_rank", "Spearman rho from $s_0$"), ("coverage", "free-space cells visited"),
                   ("reach_max", "furthest along the corridor (m)"), ("resets_per_1000", "resets per 1000 steps"),
-                  ("skill_cosine", "skills' cos(delta, phi(s_c) - phi(s_0))"))
+                  ("skill_cosine", "skills' cos(delta, phi(s_c) - phi(s_0))"),
+                  ("entropy_low", "entropy of pi_low (nats)"))
 
 
 def plot_history(axes, history: list[dict], label: str, keys=None) -> None:
