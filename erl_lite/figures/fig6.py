@@ -133,7 +133,9 @@ def plot_history(axes, history: list[dict], label: str, keys=None) -> None:
 def runs_table(runs: dict[str, dict], last: int = 10) -> str:
     """A Markdown table comparing MuJoCo runs by the mean of their last ``last`` logged rows."""
     keys = [k for k, _ in HISTORY_PANELS]
-    out = ["| run | updates | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+    short = dict(dynamics_rank="rho", coverage="cells", reach_max="reach (m)", resets_per_1000="resets /1000",
+                 skill_cosine="skill cos", entropy_low="H(pi_low)")
+    out = ["| run | updates | " + " | ".join(short.get(k, k) for k in keys) + " |", "|---|---|" + "---|" * len(keys)]
     for name, r in runs.items():
         rows = r["history"][-last:]
         vals = [np.nanmean([row.get(k, np.nan) for row in rows]) for k in keys]
