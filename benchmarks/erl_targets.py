@@ -13,8 +13,8 @@ import argparse
 
 import numpy as np
 
+from erl_lite.envs.gridworld import GridWorld
 from erl_lite import metrics
-from erl_lite.domains import load_maze as load_env
 from erl_lite.experiments import get_runs, spec
 
 
@@ -43,7 +43,7 @@ def main() -> None:
     print(f"{'method':20s} {'maze':28s} {'seed':>4s} {'rank':>6s} {'pairs':>6s} {'align':>6s} {'wall_s':>7s}")
     table = {}
     for (label, maze, s), res in zip(rows, results):
-        env = load_env(maze)
+        env = GridWorld.load(maze)
         emb = res["embedding"]
         basis = metrics.laplacian_eigenvectors(env, emb.shape[1])[1]
         vals = (metrics.dynamics_rank(emb, env), metrics.pairwise_rank(emb, env),

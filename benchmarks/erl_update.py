@@ -17,10 +17,10 @@ import time
 import numpy as np
 import torch
 
+from erl_lite.envs.gridworld import GridWorld
 from erl_lite.agent import HierarchicalAgent
 from erl_lite.config import erl_preset, parse_overrides, replace
 from erl_lite.envs.priors import make_prior
-from erl_lite.domains import load_maze as load_env
 from erl_lite.erl import train
 
 
@@ -65,7 +65,7 @@ def main() -> None:
     train(cfg, progress=False, timings=timings)
     wall = time.perf_counter() - t0
     per = {k: 1000 * v / args.updates for k, v in timings.items()}
-    env = load_env(cfg.env)
+    env = GridWorld.load(cfg.env)
     print(f"{args.env}: n_states={env.n_states}, N={N}, K={c * L} (L={L} x c={c}), torch threads=1")
     for k, v in per.items():
         print(f"  {k:15s} {v:7.2f} ms/update")

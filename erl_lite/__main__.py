@@ -127,8 +127,7 @@ def cmd_train(args) -> int:
                     note="run the command in continue_with from the repository root to continue from "
                          "checkpoint.pt (it resumes exactly where the last segment stopped)")
 
-    def on_checkpoint(partial: dict) -> None:
-        updates = partial["history"][-1]["update"] if partial["history"] else 0
+    def on_checkpoint(updates: int, partial: dict) -> None:
         save_result(partial, out, meta)
         write_json(prov_path, provenance(f"in progress: {updates} of {cfg.num_updates} updates", updates))
 

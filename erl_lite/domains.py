@@ -60,11 +60,6 @@ def sample(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.minimum((cdf < u[:, None]).sum(1), cdf.shape[1] - 1)
 
 
-def load_maze(name: str) -> GridWorld:
-    """A built-in maze by name, else a layout file (:meth:`GridWorld.load`)."""
-    return GridWorld.load(name)
-
-
 def collect(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndarray, probs_hi: np.ndarray,
             probs_low: np.ndarray, skill_length: int, num_skills: int,
             rng: np.random.Generator) -> Batch:
@@ -118,7 +113,7 @@ class GridDomain:
     """
 
     def __init__(self, cfg: ERLConfig, rng: np.random.Generator):
-        self.cfg, self.env = cfg, load_maze(cfg.env)
+        self.cfg, self.env = cfg, GridWorld.load(cfg.env)
         self.name = self.env.name
         self.prior = make_prior(cfg.prior, self.env, cfg.num_walkers, cfg.p_reset)
         self.coverage = CoverageTracker(self.env)
@@ -219,14 +214,9 @@ class MujocoDomain:
         self.corridor = task.corridor
         self.scale = task.geometry.x_center  # half-width of the map (m): positions / scale lie in [-1, 1]
         self.grid_xy = task.geometry.grid(cfg.grid_spacing, margin=task.geometry.scaling / 8)
-        self.grid_progress = self.corridor.progress(self.grid_xy)
-        qpos, qvel = self.walkers.s0_state()
-        self.walkers.set_state(0, qpos, qvel)
-        rest_obs = self.walkers.observation()[0]
-        self.walkers.reset_to_s0(np.ones(cfg.num_walkers, dtype=bool))
+        rest_obs = self.walkers.observation()[0]  # the walkers start at rest at s0
         rest = np.broadcast_to(rest_obs, (len(self.grid_xy), len(rest_obs)))
         self.grid_in = torch.as_tensor(self.phi_features(self.grid_xy, rest))
-        self.s0_in = torch.as_tensor(self.phi_features(task.s0_xy[None], rest[:1]))
         self.cells, self.cell_index = mujoco_maze.coverage_cells(task)
         self.visited = np.zeros(len(self.cells), dtype=bool)
         self.reach_max, self.prior_resets = 0.0, 0

@@ -23,7 +23,7 @@ from tqdm.auto import tqdm
 
 from .agent import a2c_loss, high_level_rewards, low_level_rewards, scaled_progress_rewards
 from .config import ERLConfig, to_dict
-from .domains import Batch, collect, load_maze, make_domain, sample  # noqa: F401 (re-exported)
+from .domains import Batch, collect, make_domain, sample  # noqa: F401 (re-exported)
 from .losses import boredom_loss, representation_loss
 from .networks import one_torch_thread
 
@@ -110,7 +110,7 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
         timings: if a dict, the seconds spent in each phase (tables, collect, physics,
             a2c, representation, logging) are added to it (``benchmarks/erl_update.py``).
         threads: threads that step the MuJoCo walkers (the result does not depend on it).
-        on_checkpoint: called with the result so far (the dict below) after each checkpoint,
+        on_checkpoint: called with the update and the result so far (the dict below) after each checkpoint,
             so that a long run's files show where it is (``python -m erl_lite train`` writes them).
     Returns:
         dict with ``embedding`` [n_states, d] float32 (MuJoCo: [M, d] on ``grid_xy`` [M, 2]),
@@ -244,7 +244,7 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
                     opt_agent=opt_agent.state_dict(), rng=rng.bit_generator.state,
                     domain=domain.state_dict(), snapshots=list(snapshots), history=list(history)))
                 if on_checkpoint is not None:
-                    on_checkpoint(result(update, domain.embedding(phi_net), snapshots, history, batch))
+                    on_checkpoint(update, result(update, domain.embedding(phi_net), snapshots, history, batch))
             clock("logging")
     finally:
         bar.close()
@@ -264,8 +264,7 @@ def load_networks(result: dict, num_walkers: int | None = None):
     """
     from . import config as C
 
-    cfg_dict = dict(result["config"]["config"]) if "config" in result else None
-    cfg = result["cfg"] if cfg_dict is None else C.MujocoERLConfig(**{k: v for k, v in cfg_dict.items() if k != "type"})
+    cfg = C.MujocoERLConfig(**{k: v for k, v in result["config"]["config"].items() if k != "type"})
     if num_walkers is not None:
         cfg = C.replace(cfg, num_walkers=num_walkers)
     domain = make_domain(cfg, np.random.default_rng(cfg.seed))

@@ -36,10 +36,11 @@ import torch
 
 from .. import config as C
 from ..experiments import get_runs, make_config, run_parallel, spec
+from ..envs.gridworld import GridWorld
 from ..runs import RunStore, write_json
 from .control import DeepAgent
 from .lfa import LinearCriticAgent, value_fit_r2
-from .task import EvalConfig, eval_preset, goal_state, load_env, train_agent
+from .task import EvalConfig, eval_preset, goal_state, train_agent
 
 # name -> the representation run (experiments.spec arguments) it stands for.
 REPRESENTATIONS = {
@@ -82,7 +83,7 @@ def make_agent(cfg: EvalConfig, features: np.ndarray) -> torch.nn.Module:
 
 def evaluate(cfg: EvalConfig, embedding: np.ndarray, progress: bool = False) -> dict:
     """Train the agent of ``cfg`` on ``embedding`` [n_states, d] (normalised here); its learning curve."""
-    env = load_env(cfg.env)
+    env = GridWorld.load(cfg.env)
     if embedding.shape[0] != env.n_states:
         raise ValueError(f"embedding has {embedding.shape[0]} rows, {cfg.env} has {env.n_states} states")
     torch.manual_seed(cfg.seed)  # nothing should draw from it; belt and braces for reproducibility
@@ -153,7 +154,7 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     out: dict = {}
     for (e, r, s), (cfg, emb) in zip(keys, items):
         curve = get_curve(cfg, emb, store)
-        env = load_env(e)
+        env = GridWorld.load(e)
         curve.update(embedding=emb, config=cfg,
                      r2=value_fit_r2(emb, env, goal_state(env, cfg.goal), cfg.gamma))
         out.setdefault((e, r), []).append(curve)

@@ -27,7 +27,7 @@ import torch
 from ..agent import mc_returns, softmax
 from ..config import (EVAL_BUDGET_BATCHES, check_choice, check_non_negative, check_positive_int, get_budget,
                       replace)
-from ..envs.gridworld import MAP_NAMES, GridWorld
+from ..envs.gridworld import GridWorld
 from ..networks import one_torch_thread
 
 # One goal per maze, (row, col) in the map: the state furthest from s0 along the corridors, where the
@@ -96,11 +96,6 @@ def eval_preset(agent: str = "lfa", env: str = "umaze", budget: str | None = Non
     ``overrides``."""
     budget = get_budget(budget)
     return replace(EvalConfig(agent=agent, env=env, num_batches=EVAL_BUDGET_BATCHES[budget]), **overrides)
-
-
-def load_env(name: str) -> GridWorld:
-    """A built-in maze by name, else a layout file (:meth:`GridWorld.load`)."""
-    return GridWorld.load(name)
 
 
 def goal_state(env: GridWorld, goal: tuple = (-1, -1)) -> int:

@@ -14,7 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..evaluate.protocol import ENVS, LABELS, REPRESENTATIONS, compare, final_returns, get_curves
-from ..evaluate.task import goal_state, load_env, optimal_return
+from ..envs.gridworld import GridWorld
+from ..evaluate.task import goal_state, optimal_return
 from . import register, style
 
 
@@ -22,7 +23,7 @@ def curve_data(curves: dict) -> dict:
     """The JSON of a figure: per maze and representation, x, per-seed curves, R^2 and final returns."""
     data: dict = {}
     for (env_name, rep), runs in curves.items():
-        env = load_env(env_name)
+        env = GridWorld.load(env_name)
         cfg = runs[0]["config"]
         goal = goal_state(env, cfg.goal)
         maze = data.setdefault(env_name, {"goal": int(goal), "goal_cell": env.cells[goal].tolist(),
@@ -54,7 +55,7 @@ def plot_curves(axes, curves: dict, envs=ENVS, key: str = "return", ylabel: str 
             runs = curves[env_name, rep]
             style.plot_band(ax, runs[0]["episodes"], np.stack([c[key] for c in runs]),
                             style.COLORS[rep], LABELS[rep], style.LINESTYLES.get(rep, "-"))
-        env = load_env(env_name)
+        env = GridWorld.load(env_name)
         cfg = next(runs[0]["config"] for (e, _), runs in curves.items() if e == env_name)
         if key == "return":
             ax.axhline(optimal_return(env, goal_state(env, cfg.goal), cfg.start, cfg.gamma),

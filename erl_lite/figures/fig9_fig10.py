@@ -85,6 +85,12 @@ def mean_over_seeds(summary: dict, maze: str, which: str, key: str) -> float:
     return float(np.mean([v[key] for v in summary[maze][which].values()]))
 
 
+def three_way(ablation: float, default: float, margin: float, below: str, above: str, within: str) -> str:
+    """``below`` if the ablation's value is more than ``margin`` under the default's, ``above`` if more
+    than ``margin`` over it, else ``within``."""
+    return below if ablation < default - margin else above if ablation > default + margin else within
+
+
 def describe_exploration(summary: dict, maze: str, margin: float = 0.1) -> str:
     """One sentence, from the numbers, on whether the ablation explored less than ERL (Figure 9).
 
@@ -94,9 +100,9 @@ def describe_exploration(summary: dict, maze: str, margin: float = 0.1) -> str:
     ab, de = (mean_over_seeds(summary, maze, w, "reach_fraction") for w in ("ablation", "default"))
     cov_ab, cov_de = (mean_over_seeds(summary, maze, w, "coverage") for w in ("ablation", "default"))
     n = len(summary[maze]["ablation"])
-    verdict = ("exploration stopped short without boredom, as the paper reports" if ab < de - margin else
-               "it got further without boredom, against the paper" if ab > de + margin else
-               f"within {margin:.0%} of ERL: we do not see the paper's effect here")
+    verdict = three_way(ab, de, margin, "exploration stopped short without boredom, as the paper reports",
+                      "it got further without boredom, against the paper",
+                      f"within {margin:.0%} of ERL: we do not see the paper's effect here")
     return (f"{style.MAZE_TITLES[maze]}: beta'=0 reached {ab:.0%} of the furthest distance "
             f"(mean of {n} seed{'s' if n > 1 else ''}; coverage {cov_ab:.0%}), ERL {de:.0%} "
             f"(coverage {cov_de:.0%}): {verdict}.")
@@ -106,8 +112,8 @@ def describe_rank(summary: dict, maze: str, margin: float = 0.05) -> str:
     """One sentence, from the numbers, on the ablation's dynamics rank against ERL's (Figure 10)."""
     ab, de = (mean_over_seeds(summary, maze, w, "dynamics_rank") for w in ("ablation", "default"))
     n = len(summary[maze]["ablation"])
-    verdict = ("less dynamics-aware without boredom, as the paper reports" if ab < de - margin else
-               "more dynamics-aware without boredom, against the paper" if ab > de + margin else
-               f"the same within {margin}: no effect of the boredom term here")
+    verdict = three_way(ab, de, margin, "less dynamics-aware without boredom, as the paper reports",
+                      "more dynamics-aware without boredom, against the paper",
+                      f"the same within {margin}: no effect of the boredom term here")
     return (f"{style.MAZE_TITLES[maze]}: dynamics rank {ab:.2f} with beta'=0 "
             f"(mean of {n} seed{'s' if n > 1 else ''}) against {de:.2f} for ERL: {verdict}.")
