@@ -13,9 +13,10 @@ process, one setting after the other:
 5. 1 env, 64 x 64, 1 gradient step every 4 env steps (``train_freq=4``);
 6. the env alone (random actions, no agent): the ceiling.
 
-``--ant`` times instead setting 5 on the PointMaze and on gymnasium's ``Ant-v5`` (the body of
-AntMaze, its 29-dimensional observation and 8 torques), one after the other: what SAC would cost in
-Figure 7's AntMaze panel, as a ratio to the PointMaze.
+``--ant`` times instead setting 5 on the PointMaze, then the AntMaze goal task
+(:class:`erl_lite.envs.antmaze_env.AntMazeEnv`, the agent of Figure 7's AntMaze panel) at one
+gradient step per 4 env steps three ways: 1 env with ``train_freq=4``, 4 envs with 1 gradient
+step per vector step, 8 envs with 2: what SAC costs in the AntMaze, as ratios to the PointMaze.
 
 Each setting learns ``--warmup`` steps (past ``learning_starts``), then is timed over ``--steps`` more;
 the table gives steps/s and the ratio to setting 1, all from this one run (the machine may be shared,
@@ -53,28 +54,24 @@ def timed_rate(model, steps: int, warmup: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def sac_rate(n_envs: int, hidden: int, train_freq: int, gradient_steps: int, steps: int, warmup: int) -> float:
+def sac_rate(n_envs: int, hidden: int, train_freq: int, gradient_steps: int, steps: int, warmup: int,
+             maze: str = "pointmaze") -> float:
     """Environment steps per second of SB3's SAC in one setting, after ``warmup`` steps of learning."""
     from stable_baselines3.common.env_util import make_vec_env
 
-    cfg = SACConfig(variant="l2", total_steps=warmup + steps, hidden=hidden, n_envs=n_envs, train_freq=train_freq,
-                    gradient_steps=gradient_steps, learning_starts=100)
+    cfg = SACConfig(maze=maze, variant="l2", total_steps=warmup + steps, hidden=hidden, n_envs=n_envs,
+                    train_freq=train_freq, gradient_steps=gradient_steps, learning_starts=100)
     venv = make_vec_env(lambda: make_env(cfg, PositionPhi()), n_envs=n_envs, seed=0)
     rate = timed_rate(make_sac(cfg, venv), steps, warmup)
     venv.close()
     return rate
 
 
-def ant_rate(hidden: int, train_freq: int, steps: int, warmup: int) -> float:
-    """Environment steps per second of SB3's SAC on gymnasium's Ant-v5 (its own reward: the cost of a
-    step does not depend on it), after ``warmup`` steps of learning."""
-    import gymnasium as gym
-
-    cfg = SACConfig(total_steps=warmup + steps, hidden=hidden, train_freq=train_freq, learning_starts=100)
-    env = gym.make("Ant-v5")
-    rate = timed_rate(make_sac(cfg, env), steps, warmup)
-    env.close()
-    return rate
+ANT_SETTINGS = (  # (label, n_envs, hidden, train_freq, gradient_steps): 1/4 gradient step per env step
+    ("AntMaze, 1 env, 64x64, train_freq 4", 1, 64, 4, 1),
+    ("AntMaze, 4 envs, 64x64, 1 grad/vector step", 4, 64, 1, 1),
+    ("AntMaze, 8 envs, 64x64, 2 grads/vector step", 8, 64, 1, 2),
+)
 
 
 def env_rate(steps: int) -> float:
@@ -102,13 +99,13 @@ def main(argv=None) -> None:
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
                f"torch {torch.__version__}, 1 torch thread")
     print(f"machine: {machine}; {args.steps} timed steps per setting")
-    settings = SETTINGS[4:] if args.ant else SETTINGS
-    rows = [dict(setting=label, n_envs=n, hidden=h, grad_steps_per_env_step=g / (f * n),
-                 steps_per_s=sac_rate(n, h, f, g, args.steps, args.warmup)) for label, n, h, f, g in settings]
+    settings = [(*row, "pointmaze") for row in (SETTINGS[4:] if args.ant else SETTINGS)]
     if args.ant:
-        rows.append(dict(setting="Ant-v5 (AntMaze's body), 1 env, 64x64, train_freq 4", n_envs=1, hidden=64,
-                         grad_steps_per_env_step=0.25, steps_per_s=ant_rate(64, 4, args.steps, args.warmup)))
-    else:
+        settings += [(*row, "antmaze") for row in ANT_SETTINGS]
+    rows = [dict(setting=label, maze=maze, n_envs=n, hidden=h, grad_steps_per_env_step=g / (f * n),
+                 steps_per_s=sac_rate(n, h, f, g, args.steps, args.warmup, maze))
+            for label, n, h, f, g, maze in settings]
+    if not args.ant:
         rows.append(dict(setting="env alone, random actions (no agent)", n_envs=1, hidden=0,
                          grad_steps_per_env_step=0.0, steps_per_s=env_rate(10 * args.steps)))
     base = rows[0]["steps_per_s"]

@@ -230,11 +230,11 @@ def cmd_figure(args) -> int:
 
 
 def cmd_shaping(args) -> int:
-    """Train Figure 7's PointMaze runs (Lap-rep, the SAC reward-scale search, every seed) into --out."""
+    """Train Figure 7's runs of a continuous maze (Lap-rep, the SAC reward-scale search, every seed) into --out."""
     from .evaluate.shaping_sac import run_cli
 
     command = " ".join(["python -m erl_lite", *args.argv])
-    result = run_cli(args.budget, args.out, args.processes, args.search_only, command)
+    result = run_cli(args.budget, args.out, args.processes, args.search_only, command, args.env)
     print("reward scales: " + ", ".join(f"{v} {s:g}" for v, s in result["scales"].items()))
     print(f"wrote {args.out} (provenance.json lists what this command trained)")
     return 0
@@ -302,11 +302,14 @@ def build_parser() -> argparse.ArgumentParser:
                              "machine); the run store $ERL_RUN_DIR must be on storage every worker sees")
     figure.set_defaults(func=cmd_figure)
 
-    shaping = sub.add_parser("shaping", help="train Figure 7's PointMaze runs (SAC on each reward) into a directory")
+    shaping = sub.add_parser("shaping", help="train Figure 7's PointMaze or AntMaze runs (SAC on each reward) "
+                                             "into a directory")
+    shaping.add_argument("--env", choices=("pointmaze", "antmaze"), default="pointmaze",
+                         help="the continuous maze (default pointmaze)")
     shaping.add_argument("--budget", choices=("smoke", "book", "paper"), default=None,
                          help="the runs' length (default: $ERL_BUDGET, else book)")
     shaping.add_argument("--out", required=True, metavar="DIR",
-                         help="directory of the runs (the book's: results/pointmaze/shaping); finished runs are kept")
+                         help="directory of the runs (the book's: results/<env>/shaping); finished runs are kept")
     shaping.add_argument("--processes", type=int, default=None, help="runs trained at a time (default: cores, <= 4)")
     shaping.add_argument("--search-only", action="store_true", help="stop after the reward-scale search")
     shaping.set_defaults(func=cmd_shaping)

@@ -1,4 +1,4 @@
-"""Lap-rep (Wu et al., 2019) in the PointMaze: the baseline representation of Figure 7's continuous panel.
+"""Lap-rep (Wu et al., 2019) in the PointMaze and the AntMaze: the baseline representation of Figure 7's continuous panels.
 
 The objective and the pairs are the gridworld's (:mod:`erl_lite.laprep`):
 :func:`erl_lite.losses.laplacian_loss` on pairs ``(u, v) = (s_t, s_{t+k})`` of one
@@ -23,7 +23,12 @@ Section 3's priors (:func:`erl_lite.envs.mujoco_maze.apply_prior`):
 * ``uniform``: before every batch every walker is put at rest at a uniform free
   position (the privileged reference).
 
-78 batches of 32 x 200 steps are 499,200 transitions, the paper's 500,000. Then
+78 batches of 32 x 200 steps are 499,200 transitions, the paper's 500,000. In the
+AntMaze (:data:`ENV_SETTINGS`) the walkers are ERL's ants (half the torque range, only
+falls and flips reset an ant to s0: ``MUJOCO_PRESETS["antmaze"]``), ``K = 500`` as
+ERL's ant and 31 batches of 32 x 500 steps (496,000 transitions); a step on which an
+ant fell and was put back at s0 is a teleport the random walk keeps (about one step
+in a thousand at that setting: ``metrics["falls"]`` counts them). Then
 ``num_updates`` Adam steps on pairs drawn from the whole data set. Evaluation is
 Figure 6's: phi on a grid of positions, ranked against the distance along the
 corridor (:func:`erl_lite.domains.figure6_ranks`).
@@ -50,10 +55,10 @@ from .networks import DenseMLP, one_torch_thread
 
 @dataclass(frozen=True)
 class MujocoLapRepConfig:
-    """Lap-rep in the PointMaze, from random walks under one prior (offline)."""
+    """Lap-rep in a MuJoCo maze, from random walks under one prior (offline)."""
 
     env: str = "pointmaze"
-    """the MuJoCo maze (pointmaze only)"""
+    """the MuJoCo maze: pointmaze or antmaze (its walkers as ERL's, ENV_SETTINGS)"""
     prior: str = "nonuniform"
     """start-state prior: nonuniform (s0, p_reset) or uniform (uniform free positions before every batch)"""
     p_reset: float = 0.2
@@ -88,7 +93,7 @@ class MujocoLapRepConfig:
     """seed of every random generator of the run"""
 
     def __post_init__(self):
-        C.check_choice(self, "env", ("pointmaze",))
+        C.check_choice(self, "env", ("pointmaze", "antmaze"))
         C.check_choice(self, "prior", ("uniform", "nonuniform"))
         C.check_probability(self, "p_reset")
         C.check_probability(self, "discount")
@@ -105,20 +110,45 @@ class MujocoLapRepConfig:
 # 100 s with the data collection on a loaded 2-core machine). Smoke: every code path in a second.
 LAPREP_MUJOCO_BUDGET = {"smoke": dict(num_batches=2, num_updates=50, log_every=25),
                         "book": {}, "paper": {}}
+# The AntMaze: ERL's K for the ant (Appendix B.2) and its Figure 6 grid; 31 x 32 x 500 = 496,000 transitions.
+ENV_SETTINGS = {"pointmaze": {}, "antmaze": dict(horizon=500, num_batches=31, grid_spacing=0.5)}
 
 
 def laprep_mujoco_preset(budget: str | None = None, prior: str = "nonuniform", seed: int = 0,
-                         **overrides) -> MujocoLapRepConfig:
-    """The PointMaze Lap-rep config at ``budget`` (smoke: 2 batches, 50 updates), then ``overrides``."""
-    base = MujocoLapRepConfig(prior=prior, seed=seed, **LAPREP_MUJOCO_BUDGET[C.get_budget(budget)])
+                         env: str = "pointmaze", **overrides) -> MujocoLapRepConfig:
+    """The Lap-rep config of ``env`` at ``budget`` (smoke: 2 batches, 50 updates), then ``overrides``."""
+    if env not in ENV_SETTINGS:
+        raise ValueError(f"env must be one of {', '.join(ENV_SETTINGS)}, got {env!r}")
+    size = {**ENV_SETTINGS[env], **LAPREP_MUJOCO_BUDGET[C.get_budget(budget)]}
+    base = MujocoLapRepConfig(env=env, prior=prior, seed=seed, **size)
     return C.replace(base, **overrides)
 
 
-def collect(cfg: MujocoLapRepConfig, rng: np.random.Generator) -> np.ndarray:
-    """The data set: [num_batches * N, K+1, 2] positions (m) of the random walks, batch after batch."""
-    from .envs.pointmaze import BatchedPoints
+def walker_task(env: str):
+    """The task of ``env``'s walkers, as ERL's (:class:`erl_lite.domains.MujocoDomain` with MUJOCO_PRESETS)."""
+    if env == "antmaze":
+        from .envs.antmaze import HEALTHY_Z, AntMazeTask
 
-    walkers = BatchedPoints(cfg.num_walkers)
+        top = float("inf") if C.MUJOCO_PRESETS["antmaze"]["unhealthy"] == "fallen" else HEALTHY_Z[1]
+        return AntMazeTask(healthy_z=(HEALTHY_Z[0], top))
+    from .envs.pointmaze import PointMazeTask
+    return PointMazeTask()
+
+
+def make_walkers(cfg: MujocoLapRepConfig):
+    """N walkers of ``cfg.env``, as ERL's (the ant with MUJOCO_PRESETS' torque range)."""
+    if cfg.env == "antmaze":
+        from .envs.antmaze import BatchedAnts
+        return BatchedAnts(cfg.num_walkers, walker_task(cfg.env),
+                           action_scale=C.MUJOCO_PRESETS["antmaze"]["action_scale"])
+    from .envs.pointmaze import BatchedPoints
+    return BatchedPoints(cfg.num_walkers)
+
+
+def collect(cfg: MujocoLapRepConfig, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    """The data set: [num_batches * N, K+1, 2] positions (m) of the random walks, batch after batch, and the
+    number of falls (steps on which a walker was put back at s0)."""
+    walkers = make_walkers(cfg)
     N, K = cfg.num_walkers, cfg.horizon
     walks = np.empty((cfg.num_batches * N, K + 1, 2))
     try:
@@ -126,9 +156,10 @@ def collect(cfg: MujocoLapRepConfig, rng: np.random.Generator) -> np.ndarray:
             if b > 0 or cfg.prior == "uniform":  # the walkers start at s0; the prior moves them before a batch
                 mujoco_maze.apply_prior(cfg.prior, walkers, cfg.p_reset, rng)
             walks[b * N:(b + 1) * N] = mujoco_maze.random_walk(walkers, K, rng)
+        falls = walkers.num_unhealthy
     finally:
         walkers.close()
-    return walks
+    return walks, falls
 
 
 def laprep_step(phi, optimizer, feats: torch.Tensor, index: np.ndarray, cfg, rng: np.random.Generator,
@@ -165,17 +196,15 @@ def train(cfg: MujocoLapRepConfig, progress: bool = True) -> dict:
         ``log_every`` updates: update, loss, rank_s0, rank_far_end, wall_s), ``metrics`` (final ranks,
         loss, env_steps, coverage of the data, wall_s).
     """
-    from .envs.pointmaze import PointMazeTask
-
     # --- seeding: once, here
     rng = np.random.default_rng(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
     t0 = time.perf_counter()
 
     # --- the data set and what phi reads of it
-    task = PointMazeTask()
+    task = walker_task(cfg.env)
     scale = task.geometry.x_center  # positions / scale lie in [-1, 1], as ERL's phi reads them
-    walks = collect(cfg, rng)
+    walks, falls = collect(cfg, rng)
     collect_s = time.perf_counter() - t0
     feats = torch.as_tensor((walks.reshape(-1, 2) / scale).astype(np.float32))  # row = walk * (K+1) + t
     index = np.arange(len(feats)).reshape(walks.shape[:2])  # the walks as rows of feats: sample_pairs' buffer
@@ -195,9 +224,9 @@ def train(cfg: MujocoLapRepConfig, progress: bool = True) -> dict:
             return phi(grid_in).numpy().astype(np.float32)
 
     from tqdm.auto import tqdm
-    for update in tqdm(range(1, cfg.num_updates + 1), disable=not progress, desc=f"laprep pointmaze {cfg.prior}"):
+    for update in tqdm(range(1, cfg.num_updates + 1), disable=not progress, desc=f"laprep {cfg.env} {cfg.prior}"):
         # --- Laplacian loss on lagged pairs (u, v) of one walk and independent states (x, y)
-        loss = laprep_step(phi, optimizer, feats, index, cfg, rng, f"update {update} (pointmaze, {cfg.prior})")
+        loss = laprep_step(phi, optimizer, feats, index, cfg, rng, f"update {update} ({cfg.env}, {cfg.prior})")
 
         # --- logging and snapshots
         if update in snapshot_updates:
@@ -210,7 +239,8 @@ def train(cfg: MujocoLapRepConfig, progress: bool = True) -> dict:
     final = embedding()
     ranks = figure6_ranks(grid_xy, final, task)
     metrics = dict(rank_s0=ranks["s0"], rank_far_end=ranks["far_end"], loss=history[-1]["loss"],
-                   env_steps=int(walks.shape[0] * cfg.horizon), coverage=float(coverage), collect_s=collect_s,
+                   env_steps=int(walks.shape[0] * cfg.horizon), falls=int(falls), coverage=float(coverage),
+                   collect_s=collect_s,
                    wall_s=time.perf_counter() - t0)
     return dict(grid_xy=grid_xy.astype(np.float32), embedding=final, snapshot_updates=snapshot_updates,
                 snapshots=np.stack(snapshots), trajectories=walks[-cfg.num_walkers:].astype(np.float32),

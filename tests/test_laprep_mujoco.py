@@ -11,7 +11,7 @@ from erl_lite.losses import laplacian_loss
 
 def test_nonuniform_data_starts_at_s0_and_carries_on():
     cfg = MujocoLapRepConfig(num_walkers=8, horizon=20, num_batches=30, p_reset=0.5)
-    walks = collect(cfg, np.random.default_rng(0))
+    walks, _ = collect(cfg, np.random.default_rng(0))
     task = PointMazeTask()
     assert walks.shape == (30 * 8, 21, 2)
     starts = walks[:, 0].reshape(30, 8, 2)
@@ -26,7 +26,7 @@ def test_nonuniform_data_starts_at_s0_and_carries_on():
 
 def test_uniform_data_starts_anywhere_free():
     cfg = MujocoLapRepConfig(prior="uniform", num_walkers=50, horizon=5, num_batches=4)
-    walks = collect(cfg, np.random.default_rng(1))
+    walks, _ = collect(cfg, np.random.default_rng(1))
     task = PointMazeTask()
     starts = walks[:, 0]
     assert task.geometry.is_free(starts, task.uniform_margin).all()
@@ -73,6 +73,6 @@ def test_bad_configs_are_errors():
     with pytest.raises(ValueError, match="prior"):
         MujocoLapRepConfig(prior="everywhere")
     with pytest.raises(ValueError, match="env"):
-        MujocoLapRepConfig(env="antmaze")
+        MujocoLapRepConfig(env="fourrooms")
     with pytest.raises(ValueError, match="num_updates"):
         MujocoLapRepConfig(num_updates=0)

@@ -187,10 +187,11 @@ def test_figure7_at_smoke_reuses_the_evaluation_runs(tmp_path, monkeypatch):
     # the PointMaze column at a tiny size (tests/test_shaping_sac.py tests its runs; the chapter runs them all)
     from erl_lite.evaluate import shaping_sac
 
-    preset = shaping_sac.pointmaze_shaping_preset
+    preset = shaping_sac.shaping_preset
     tiny = dict(variants=("l2", "sparse"), seeds=(0, 1), search_scales=(1.0,),
                 agent=dict(total_steps=100, learning_starts=50, hidden=16, batch_size=32, episode_length=30))
-    monkeypatch.setattr(shaping_sac, "pointmaze_shaping_preset", lambda budget=None, **kw: preset(budget, **tiny))
+    monkeypatch.setattr(shaping_sac, "shaping_preset",
+                        lambda budget=None, maze="pointmaze", **kw: preset(budget, maze, **tiny))
     fig, data = figures.make("fig7", "smoke", out=tmp_path)
     payload = json.loads((tmp_path / "fig7.json").read_text())
     assert (tmp_path / "fig7.png").stat().st_size > 10_000

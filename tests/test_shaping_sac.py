@@ -38,7 +38,7 @@ def test_search_score_and_best_scale_by_hand():
     run = {"episodes": {"steps": [100, 200], "success": [0.0, 1.0], "progress": [2.0, 6.0]}}
     assert S.search_score(run, 200, num_points=3) == pytest.approx(((0 + 0 + 1) / 3, (2 + 2 + 6) / 3))
     assert S.search_score({"episodes": {"steps": [], "success": [], "progress": []}}, 200) == (0.0, 0.0)
-    exp = S.pointmaze_shaping_preset("smoke", variants=("l2", "sparse"), search_scales=(1.0, 0.01))
+    exp = S.shaping_preset("smoke", "pointmaze", variants=("l2", "sparse"), search_scales=(1.0, 0.01))
     never = {"episodes": {"steps": [100, 200], "success": [0.0, 0.0], "progress": [1.0, 1.0]}}
     further = {"episodes": {"steps": [100, 200], "success": [0.0, 0.0], "progress": [3.0, 3.0]}}
     search = {("l2", 1.0): never, ("l2", 0.01): run, ("sparse", 1.0): never, ("sparse", 0.01): further}
@@ -48,7 +48,7 @@ def test_search_score_and_best_scale_by_hand():
 
 
 def test_curves_pad_with_nan_in_variant_then_seed_order():
-    exp = S.pointmaze_shaping_preset("smoke", variants=("l2", "sparse"))
+    exp = S.shaping_preset("smoke", "pointmaze", variants=("l2", "sparse"))
     ep = lambda n: {k: list(range(1, n + 1)) for k in S.EPISODE_KEYS}  # noqa: E731
     runs = {("l2", 0): {"episodes": ep(2)}, ("l2", 1): {"episodes": ep(3)},
             ("sparse", 0): {"episodes": ep(1)}, ("sparse", 1): {"episodes": ep(2)}}
@@ -77,8 +77,8 @@ def tiny_experiment(variants=("l2", "sparse")):
 
 def test_experiment_searches_then_trains_the_other_seeds_and_caches(tmp_path, monkeypatch):
     store = RunStore(tmp_path / "runs")
-    monkeypatch.setattr(S, "stored_dir", lambda: None)
-    res = S.get_pointmaze_shaping("smoke", processes=1, progress=False, store=store, **tiny_experiment())
+    monkeypatch.setattr(S, "stored_dir", lambda maze="pointmaze": None)
+    res = S.get_sac_shaping("smoke", processes=1, progress=False, store=store, **tiny_experiment())
     assert set(res["search"]) == {(v, s) for v in ("l2", "sparse") for s in (1.0, 0.01)}
     assert set(res["scales"]) == {"l2", "sparse"} and set(res["scales"].values()) <= {1.0, 0.01}
     for v in ("l2", "sparse"):
@@ -91,15 +91,15 @@ def test_experiment_searches_then_trains_the_other_seeds_and_caches(tmp_path, mo
         raise AssertionError("a stored run was trained again")
 
     monkeypatch.setattr(S, "train_agent", no_training)
-    again = S.get_pointmaze_shaping("smoke", processes=1, progress=False, store=store, **tiny_experiment())
+    again = S.get_sac_shaping("smoke", processes=1, progress=False, store=store, **tiny_experiment())
     np.testing.assert_array_equal(again["success"], res["success"])
 
 
 def test_cli_stores_the_runs_with_provenance(tmp_path, monkeypatch):
-    preset = S.pointmaze_shaping_preset
-    monkeypatch.setattr(S, "pointmaze_shaping_preset",
-                        lambda budget=None, **kw: preset(budget, **tiny_experiment(("l2",))))
-    monkeypatch.setattr(S, "stored_dir", lambda: None)
+    preset = S.shaping_preset
+    monkeypatch.setattr(S, "shaping_preset",
+                        lambda budget=None, maze="pointmaze", **kw: preset(budget, maze, **tiny_experiment(("l2",))))
+    monkeypatch.setattr(S, "stored_dir", lambda maze="pointmaze": None)
     monkeypatch.setenv("ERL_RUN_DIR", str(tmp_path / "runs"))
     out = tmp_path / "shaping"
     assert main(["shaping", "--budget", "smoke", "--out", str(out), "--processes", "1"]) == 0
@@ -125,7 +125,7 @@ def test_bad_configs_are_errors():
     with pytest.raises(ValueError, match="reward_scale"):
         S.SACConfig(reward_scale=0.0)
     with pytest.raises(ValueError, match="search_seed"):
-        S.PointMazeShapingConfig(seeds=(1, 2), search_seed=0)
+        S.ShapingSACConfig(seeds=(1, 2), search_seed=0)
 
 
 def test_grid_ascent_stops_at_the_wall_on_l2_and_reaches_g_on_the_oracle():
@@ -198,7 +198,7 @@ def test_the_book_budget_panel_is_read_whole_from_the_stored_runs(tmp_path, monk
     monkeypatch.setattr(S, "train_agent", boom)
     monkeypatch.setattr("erl_lite.laprep_mujoco.train", boom)
     store = RunStore(tmp_path / "runs")
-    pm = S.get_pointmaze_shaping("book", processes=1, progress=False, store=store)
+    pm = S.get_sac_shaping("book", processes=1, progress=False, store=store)
     exp = pm["config"]
     assert len(pm["runs"]) == len(exp.variants) * len(exp.seeds)
     assert len(pm["search_runs"]) == len(exp.variants) * len(exp.search_scales)

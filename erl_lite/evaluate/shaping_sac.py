@@ -1,15 +1,17 @@
-"""Reward shaping in the PointMaze with soft actor-critic (Section 4.2.1, Appendix B.2.1; Figure 7).
+"""Reward shaping in the PointMaze and the AntMaze with soft actor-critic (Section 4.2.1, Appendix B.2.1; Figure 7).
 
 The task of the gridworld part (:mod:`erl_lite.evaluate.shaping`) in the continuous
 U: from s0, the centre of cell (1, 1), reach the disc of radius ``eps`` around the
-goal at the far end, the centre of cell (3, 1), 6 m along the corridor and 2 m in a
-straight line through the wall. The rewards are those of
+goal at the far end, the centre of cell (3, 1): in the PointMaze (1 m cells) 6 m along
+the corridor and 2 m in a straight line through the wall, in the AntMaze (4 m cells,
+the paper's own panel) 24 m and 8 m. The rewards are those of
 :class:`erl_lite.envs.rewards.PositionGoalReward` around
-:class:`erl_lite.envs.pointmaze_env.PointMazeEnv`: sparse, dense
-``-||phi(s') - phi(g)||`` and mix, with phi = ours (the stored PointMaze runs of
-Algorithm 1, non-uniform prior), Lap-rep in both priors
-(:mod:`erl_lite.laprep_mujoco`), the raw position (the L2 reward) and, not in the
-paper, the shortest-path distance to g inside the U (an oracle that knows the walls).
+:class:`erl_lite.envs.pointmaze_env.PointMazeEnv` or
+:class:`erl_lite.envs.antmaze_env.AntMazeEnv`: sparse, dense
+``-||phi(s') - phi(g)||`` and mix, with phi = ours (the stored runs of Algorithm 1,
+non-uniform prior), Lap-rep in both priors (:mod:`erl_lite.laprep_mujoco`), the raw
+position (the L2 reward) and, not in the paper, the shortest-path distance to g inside
+the U (an oracle that knows the walls).
 
 The agent is stable-baselines3's SAC, configured, not subclassed, with Appendix
 B.2.1's settings (gamma 0.99, temperature 0.1, tau 0.005, Adam 1e-4, episodes of
@@ -19,11 +21,13 @@ whose success rate, averaged over the run's steps, was highest. The agent sees t
 point's position and velocity, never phi, which is only in the reward. What we
 change, to fit a CPU (:class:`SACConfig` says why, the shaping chapter shows the
 measurements): far fewer steps, smaller networks, and a reduced set of scales at the
-book budget.
+book budget; in the AntMaze, where one stored run of Algorithm 1 exists, every agent
+seed shapes with that run's phi (and with Lap-rep's of the same seed), frozen at a
+stated update (:data:`ANT_PHI`).
 
 Each finished run is a JSON file (its config, its episodes, its wall time). The
 book's runs are too long for a book build and are stored under
-``results/pointmaze/shaping/`` by ``python -m erl_lite shaping``, with their
+``results/<maze>/shaping/`` by ``python -m erl_lite shaping --env <maze>``, with their
 provenance; other budgets go through the run store.
 """
 from __future__ import annotations
@@ -41,6 +45,7 @@ from ..runs import RunStore, write_json
 from . import shaping
 
 ENV = "pointmaze"
+MAZES = ("pointmaze", "antmaze")
 # variant -> (where phi comes from, reward kind). Sources: erl, laprep, laprep-uniform (learned, frozen),
 # "position" (x, y in metres: the L2 reward), "geodesic" (the length of the shortest path to g inside the
 # U: the oracle, not in the paper), None (sparse).
@@ -61,12 +66,26 @@ LABELS = {**{v: shaping.LABELS[v] for v in VARIANTS},
 LEARNED = {"erl": "nonuniform", "laprep": "nonuniform", "laprep-uniform": "uniform"}  # source -> prior
 PAPER_SCALES = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 2.0)  # Appendix B.2.1's grid
 EPISODE_KEYS = ("steps", "success", "goal_return", "return", "length", "progress", "end_x", "end_y")
+EXTRA_KEYS = ("falls",)  # recorded per episode since the AntMaze runs (the PointMaze's stored runs lack it)
+
+
+def maze_task(maze: str):
+    """The task of ``maze``: PointMazeTask, or the AntMaze task of :class:`~erl_lite.envs.antmaze_env.AntMazeEnv`."""
+    if maze == "antmaze":
+        from ..envs.antmaze_env import FALLEN
+        return FALLEN
+    if maze == "pointmaze":
+        from ..envs.pointmaze import PointMazeTask
+        return PointMazeTask()
+    raise ValueError(f"unknown maze {maze!r}; known: {', '.join(MAZES)}")
 
 
 @dataclass(frozen=True)
 class SACConfig:
-    """One SAC agent on one reward of the PointMaze goal task (stable-baselines3's SAC)."""
+    """One SAC agent on one reward of a continuous maze's goal task (stable-baselines3's SAC)."""
 
+    maze: str = "pointmaze"
+    """pointmaze or antmaze"""
     variant: str = "erl-dense"
     """reward variant (a key of VARIANTS)"""
     seed: int = 0
@@ -82,7 +101,7 @@ class SACConfig:
     episode_length: int = 1000
     """T: steps per episode (Appendix B.2.1: 1000)"""
     eps: float = 0.25
-    """success radius around g (m): PointMazeTask.goal_radius"""
+    """success radius around g (m): the task's goal_radius (PointMaze 0.25, AntMaze 0.5)"""
     mix_weight: float = 0.5
     """dense part of the mix reward (the paper: 0.5)"""
     gamma: float = 0.99
@@ -117,6 +136,7 @@ class SACConfig:
     """environments stepped together (DummyVecEnv)"""
 
     def __post_init__(self):
+        C.check_choice(self, "maze", MAZES)
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; known: {', '.join(VARIANTS)}")
         for name in ("total_steps", "episode_length", "batch_size", "hidden", "train_freq", "gradient_steps",
@@ -136,9 +156,11 @@ class SACConfig:
 
 
 @dataclass(frozen=True)
-class PointMazeShapingConfig:
-    """Figure 7's PointMaze panel: every variant, a reward-scale search on one seed, then every seed."""
+class ShapingSACConfig:
+    """Figure 7's panel of a continuous maze: every variant, a reward-scale search on one seed, then every seed."""
 
+    maze: str = "pointmaze"
+    """pointmaze or antmaze (the agent's maze is set to it)"""
     variants: tuple = FIGURE_VARIANTS
     """reward variants (keys of VARIANTS)"""
     seeds: tuple = (0, 1, 2, 3, 4)
@@ -149,8 +171,13 @@ class PointMazeShapingConfig:
     """the seed of the reward-scale search (its runs at the chosen scale are reused)"""
     agent: SACConfig = field(default_factory=SACConfig)
     """the agents' settings (variant, seed, reward_scale and representation are set per run)"""
+    representation_seed: int = -1
+    """the seed of the representations every agent shapes with; -1: agent seed k uses representation seed k"""
 
     def __post_init__(self):
+        C.check_choice(self, "maze", MAZES)
+        if self.agent.maze != self.maze:
+            object.__setattr__(self, "agent", C.replace(self.agent, maze=self.maze))
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown or not self.variants:
             raise ValueError(f"unknown variant(s) {unknown}; known: {', '.join(VARIANTS)}")
@@ -167,24 +194,42 @@ class PointMazeShapingConfig:
 # every code path in seconds; book is 9 variants x (3 scales + 4 seeds) = 63 runs of 30,000 steps at
 # about 100 steps/s each on a loaded 2-core machine, two at a time: about 2.5 hours, stored under
 # results/pointmaze/shaping/ by `python -m erl_lite shaping`; paper is Appendix B.2.1.
-SAC_BUDGETS = {
-    "smoke": dict(agent=dict(total_steps=60, learning_starts=40, hidden=16, batch_size=16, episode_length=20),
-                  seeds=(0, 1), search_scales=(1.0, 0.01)),
+# The AntMaze at the book budget, what one shared core does in about an hour (benchmarks/sac_throughput.py
+# --ant: 540-700 env steps/s at one gradient step per 4 env steps, fastest with 8 envs and 2 gradient
+# steps per vector step): 6 variants (Lap-rep's mix rewards left out) x (2 scales + 2 more seeds) = 24
+# runs of 100,000 steps (the paper: 5e6), 3 seeds, the scales {0.1, 1} (1 was the paper's best for ours).
+# Every agent seed shapes with the one stored phi of Algorithm 1 (ANT_PHI) and Lap-rep's seed 0.
+ANT_VARIANTS = ("erl-dense", "erl-mix", "laprep-dense", "laprep-uniform-dense", "l2", "sparse")
+ANT_BOOK_AGENT = dict(total_steps=100_000, hidden=64, n_envs=8, train_freq=1, gradient_steps=2, eps=0.5)
+ANT_BOOK_SEEDS = (0, 1, 2)
+ANT_BOOK_SCALES = (0.1, 1.0)
+SMOKE_AGENT = dict(total_steps=60, learning_starts=40, hidden=16, batch_size=16, episode_length=20)
+SAC_BUDGETS = {"pointmaze": {
+    "smoke": dict(agent=SMOKE_AGENT, seeds=(0, 1), search_scales=(1.0, 0.01)),
     "book": dict(agent=dict(total_steps=30_000, hidden=64, train_freq=4), seeds=(0, 1, 2, 3, 4),
                  search_scales=(1e-2, 1e-1, 1.0)),
     "paper": dict(agent=dict(), seeds=(0, 1, 2, 3, 4), search_scales=PAPER_SCALES),
-}
+}, "antmaze": {
+    "smoke": dict(agent=dict(SMOKE_AGENT, eps=0.5), seeds=(0, 1), search_scales=(1.0, 0.01),
+                  variants=ANT_VARIANTS, representation_seed=0),
+    "book": dict(agent=ANT_BOOK_AGENT, seeds=ANT_BOOK_SEEDS, search_scales=ANT_BOOK_SCALES,
+                 variants=ANT_VARIANTS, representation_seed=0),
+    "paper": dict(agent=dict(eps=0.5), seeds=(0, 1, 2, 3, 4), search_scales=PAPER_SCALES, representation_seed=0),
+}}
 
 
-def pointmaze_shaping_preset(budget: str | None = None, **overrides) -> PointMazeShapingConfig:
-    """The PointMaze shaping experiment at ``budget`` (:data:`SAC_BUDGETS`), then ``overrides``
+def shaping_preset(budget: str | None = None, maze: str = "pointmaze", **overrides) -> ShapingSACConfig:
+    """The shaping experiment of ``maze`` at ``budget`` (:data:`SAC_BUDGETS`), then ``overrides``
     (``agent=`` may be a dict of SACConfig fields)."""
-    b = SAC_BUDGETS[C.get_budget(budget)]
+    if maze not in MAZES:
+        raise ValueError(f"unknown maze {maze!r}; known: {', '.join(MAZES)}")
+    b = dict(SAC_BUDGETS[maze][C.get_budget(budget)])
     agent = overrides.pop("agent", {})
     if not isinstance(agent, SACConfig):
-        agent = C.replace(SACConfig(), **{**b["agent"], **agent})
-    base = PointMazeShapingConfig(seeds=b["seeds"], search_scales=b["search_scales"], agent=agent)
-    return C.replace(base, **overrides)
+        agent = C.replace(SACConfig(maze=maze), **{**b.pop("agent"), **agent})
+    else:
+        b.pop("agent")
+    return C.replace(ShapingSACConfig(maze=maze, agent=agent, **b), **overrides)
 
 
 # --- phi: frozen functions of the position, picklable (they travel to worker processes) ------------
@@ -260,23 +305,42 @@ class GeodesicPhi:
         return d[..., None]
 
 
-def phi_from_result(result: dict) -> MLPPhi:
-    """The frozen phi of a PointMaze run (ERL's or Lap-rep's): its ``networks["phi"]``."""
-    from ..envs.pointmaze import PointMazeTask
-
-    return MLPPhi(result["networks"]["phi"], PointMazeTask().geometry.x_center)
+def phi_from_result(result: dict, maze: str = "pointmaze") -> MLPPhi:
+    """The frozen phi of a run of ``maze`` (ERL's or Lap-rep's): its ``networks["phi"]``."""
+    return MLPPhi(result["networks"]["phi"], maze_task(maze).geometry.x_center)
 
 
 # --- the representations ---------------------------------------------------------------------------
-STORED_DIR = "pointmaze/shaping"  # under results/: the book's runs, made by `python -m erl_lite shaping`
-
-
-def stored_dir() -> Path | None:
-    """``results/pointmaze/shaping`` of the checkout, or None outside one."""
+def stored_dir(maze: str = "pointmaze") -> Path | None:
+    """``results/<maze>/shaping`` of the checkout (the book's runs, made by ``python -m erl_lite shaping``),
+    or None outside one."""
     from ..experiments import results_dir
 
     root = results_dir()
-    return None if root is None else root / STORED_DIR
+    return None if root is None else root / maze / "shaping"
+
+
+# The AntMaze's phi: the paper-length run of Algorithm 1 goes on between sessions, so its phi is frozen
+# at one update for Figure 7, a copy of its networks["phi"] then (made by pin_ant_phi).
+ANT_PHI = dict(run="antmaze/erl-ppo-s0", update=1800, file="erl-ppo-s0-u1800-phi.npz")
+
+
+def pin_ant_phi(run_dir: Path | None = None) -> Path:
+    """Write ``results/antmaze/shaping/<ANT_PHI file>`` from the stored run's ``networks.pt``, which must be
+    at update ``ANT_PHI["update"]`` (its history's last row); returns the file."""
+    import torch
+
+    from ..experiments import results_dir
+
+    run_dir = Path(run_dir) if run_dir is not None else results_dir() / ANT_PHI["run"]
+    last = json.loads((run_dir / "history.json").read_text())[-1]["update"]
+    if last != ANT_PHI["update"]:
+        raise ValueError(f"{run_dir} is at update {last}, not ANT_PHI's {ANT_PHI['update']}")
+    phi = torch.load(run_dir / "networks.pt", weights_only=False)["phi"]
+    path = stored_dir("antmaze") / ANT_PHI["file"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **{k: v.numpy() for k, v in phi.items()})
+    return path
 
 
 def _relative(path: Path) -> str:
@@ -301,11 +365,11 @@ def _matches(result: dict, cfg) -> bool:
 
 
 def get_laprep(prior: str, seed: int, budget: str, store: RunStore | None = None, out: Path | None = None,
-               progress: bool = False, command: str | None = None) -> tuple[dict, str]:
-    """Lap-rep's PointMaze run of ``prior`` and ``seed`` at ``budget``, and where it is from.
+               progress: bool = False, command: str | None = None, maze: str = "pointmaze") -> tuple[dict, str]:
+    """Lap-rep's run in ``maze`` of ``prior`` and ``seed`` at ``budget``, and where it is from.
 
     In order: ``out`` (the CLI's directory; trained into it if absent, ``command`` in its config.json),
-    then the stored ``results/pointmaze/shaping/laprep-<prior>-s<seed>`` if its config is the budget's,
+    then the stored ``results/<maze>/shaping/laprep-<prior>-s<seed>`` if its config is the budget's,
     else the run store (trained if absent).
     """
     import platform
@@ -313,11 +377,11 @@ def get_laprep(prior: str, seed: int, budget: str, store: RunStore | None = None
     from ..laprep_mujoco import laprep_mujoco_preset, train
     from ..runs import load_result, save_result, source_fingerprint
 
-    cfg = laprep_mujoco_preset(budget, prior=prior, seed=seed)
-    meta = {"method": "laprep", "env": ENV, "budget": budget, "config": C.to_dict(cfg), "command": command,
+    cfg = laprep_mujoco_preset(budget, prior=prior, seed=seed, env=maze)
+    meta = {"method": "laprep", "env": maze, "budget": budget, "config": C.to_dict(cfg), "command": command,
             "machine": f"{platform.machine()}, {platform.system()}, python {platform.python_version()}, "
                        f"{os.cpu_count()} cores", "source": source_fingerprint()}
-    for root in (out, stored_dir()):
+    for root in (out, stored_dir(maze)):
         path = None if root is None else Path(root) / laprep_dir_name(prior, seed)
         if path is not None and (path / "metrics.json").is_file():
             result = load_result(path)
@@ -333,10 +397,25 @@ def get_laprep(prior: str, seed: int, budget: str, store: RunStore | None = None
     return load_result(path), f"run store: {path.name}"
 
 
-def get_erl(seed: int, budget: str, store: RunStore | None = None) -> tuple[dict, str]:
-    """Our PointMaze run of ``seed`` at ``budget`` (non-uniform prior), and where it is from: the
-    stored ``results/pointmaze/erl-nonuniform-s<seed>`` if its config is the budget's, else the run store."""
+def get_erl(seed: int, budget: str, store: RunStore | None = None, maze: str = "pointmaze") -> tuple[dict, str]:
+    """Our run in ``maze`` of ``seed`` at ``budget`` (non-uniform prior), and where it is from.
+
+    PointMaze: the stored ``results/pointmaze/erl-nonuniform-s<seed>`` if its config is the budget's, else
+    the run store. AntMaze (seed 0 only, every budget): the phi of :data:`ANT_PHI`, as ``{"networks":
+    {"phi": ...}}``; Algorithm 1 in the AntMaze takes days, so it is never trained here.
+    """
     from ..experiments import get_run, make_config, stored_run
+
+    if maze == "antmaze":
+        path = stored_dir(maze)
+        path = None if path is None else path / ANT_PHI["file"]
+        if seed != 0 or path is None or not path.is_file():
+            raise FileNotFoundError(f"the AntMaze phi of seed {seed} is not stored (only seed 0, "
+                                    f"results/antmaze/shaping/{ANT_PHI['file']}, from erl_lite.evaluate."
+                                    f"shaping_sac.pin_ant_phi)")
+        with np.load(path) as z:
+            phi = {k: z[k] for k in z.files}
+        return {"networks": {"phi": phi}}, _relative(path)
 
     cfg = make_config("erl", ENV, seed=seed, budget=budget)
     result = stored_run(f"{ENV}/erl-nonuniform-s{seed}")
@@ -348,26 +427,33 @@ def get_erl(seed: int, budget: str, store: RunStore | None = None) -> tuple[dict
 
 
 def _laprep_worker(item):
-    prior, seed, budget, out, command = item
-    get_laprep(prior, seed, budget, None, out, False, command)
+    prior, seed, budget, out, command, maze = item
+    get_laprep(prior, seed, budget, None, out, False, command, maze)
     return True
 
 
-def get_representations(exp: PointMazeShapingConfig, budget: str, store: RunStore | None = None,
+def representation_seeds(exp: ShapingSACConfig) -> dict:
+    """{agent seed: the seed of the representations it shapes with}."""
+    return {s: s if exp.representation_seed < 0 else exp.representation_seed for s in exp.seeds}
+
+
+def get_representations(exp: ShapingSACConfig, budget: str, store: RunStore | None = None,
                         out: Path | None = None, progress: bool = False, command: str | None = None,
                         processes: int | None = None) -> tuple[dict, dict, dict]:
-    """The phi of every (source, seed) the variants need.
+    """The phi of every (source, agent seed) the variants need (:func:`representation_seeds`).
 
     Returns:
         ({(source, seed): phi function}, {(source, seed): where it is from}, {(source, seed): the run's
         result dict}; learned sources only in the last).
     """
     phis, where, results = {}, {}, {}
+    rep_seed = representation_seeds(exp)
     learned = sorted({VARIANTS[v][0] for v in exp.variants} & {"laprep", "laprep-uniform"})
-    if out is not None and len(learned) * len(exp.seeds) > 1:  # the CLI: train the missing ones in parallel
+    rep_seeds = sorted(set(rep_seed.values()))
+    if out is not None and len(learned) * len(rep_seeds) > 1:  # the CLI: train the missing ones in parallel
         from ..experiments import run_parallel
 
-        todo = [(LEARNED[src], seed, budget, out, command) for src in learned for seed in exp.seeds
+        todo = [(LEARNED[src], seed, budget, out, command, exp.maze) for src in learned for seed in rep_seeds
                 if not (Path(out) / laprep_dir_name(LEARNED[src], seed) / "metrics.json").is_file()]
         run_parallel(_laprep_worker, todo, processes, progress, desc=f"Lap-rep: {len(todo)} runs")
     for source in sorted({VARIANTS[v][0] for v in exp.variants} - {None}):
@@ -376,13 +462,15 @@ def get_representations(exp: PointMazeShapingConfig, budget: str, store: RunStor
                 phis[source, seed], where[source, seed] = PositionPhi(), ""
                 continue
             if source == "geodesic":
-                phis[source, seed], where[source, seed] = GeodesicPhi(), ""
+                phis[source, seed], where[source, seed] = GeodesicPhi(maze_task(exp.maze)), ""
                 continue
             if source == "erl":
-                result, w = get_erl(seed, budget, store)
+                result, w = get_erl(rep_seed[seed], budget, store, exp.maze)
             else:
-                result, w = get_laprep(LEARNED[source], seed, budget, store, out, progress, command)
-            phis[source, seed], where[source, seed], results[source, seed] = phi_from_result(result), w, result
+                result, w = get_laprep(LEARNED[source], rep_seed[seed], budget, store, out, progress, command,
+                                       exp.maze)
+            phis[source, seed] = phi_from_result(result, exp.maze)
+            where[source, seed], results[source, seed] = w, result
     return phis, where, results
 
 
@@ -455,35 +543,38 @@ def random_policy_success(num_walkers: int, steps: int, rng: np.random.Generator
 
 # --- one agent ------------------------------------------------------------------------------------
 def make_env(cfg: SACConfig, phi=None):
-    """The gymnasium env of ``cfg``: PointMazeEnv, its PositionGoalReward, a TimeLimit of T steps."""
+    """The gymnasium env of ``cfg``: PointMazeEnv or AntMazeEnv, its PositionGoalReward, a TimeLimit of T steps."""
     from gymnasium.wrappers import TimeLimit
 
-    from ..envs.pointmaze_env import PointMazeEnv
     from ..envs.rewards import PositionGoalReward
 
-    base = PointMazeEnv()
+    if cfg.maze == "antmaze":
+        from ..envs.antmaze_env import AntMazeEnv
+        base = AntMazeEnv()
+    else:
+        from ..envs.pointmaze_env import PointMazeEnv
+        base = PointMazeEnv()
     _, kind = VARIANTS[cfg.variant]
     env = PositionGoalReward(base, base.task.goal_xy, kind, phi=phi, eps=cfg.eps, reward_scale=cfg.reward_scale,
                              weight=cfg.mix_weight)
     return TimeLimit(env, cfg.episode_length)
 
 
-def episode_logger(gamma: float):
+def episode_logger(gamma: float, maze: str = "pointmaze"):
     """An SB3 callback that records every finished episode: the step count at its end, success, the
     goal task's discounted return gamma^(t-1) (0 without success), the return of the agent's own
-    reward, its length, how far along the corridor it got (m, the best of the episode) and where it
-    ended (end_x, end_y in m)."""
+    reward, its length, how far along the corridor it got (m, the best of the episode), where it
+    ended (end_x, end_y in m) and how often the ant fell and was put back at s0 (``falls``)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from ..envs.pointmaze import PointMazeTask
-
-    corridor = PointMazeTask().corridor
+    corridor = maze_task(maze).corridor
 
     class EpisodeLogger(BaseCallback):
         def _on_training_start(self) -> None:
             n = self.training_env.num_envs
-            self.episodes = {k: [] for k in EPISODE_KEYS}
+            self.episodes = {k: [] for k in EPISODE_KEYS + EXTRA_KEYS}
             self.ret, self.length, self.best = np.zeros(n), np.zeros(n, dtype=int), np.zeros(n)
+            self.falls = np.zeros(n, dtype=int)
 
         def _on_step(self) -> bool:
             infos, dones, rewards = self.locals["infos"], self.locals["dones"], self.locals["rewards"]
@@ -491,6 +582,7 @@ def episode_logger(gamma: float):
                 self.ret[i] += rewards[i]
                 self.length[i] += 1
                 self.best[i] = max(self.best[i], float(corridor.progress(info["xy"])))
+                self.falls[i] += bool(info.get("fell", False))
                 if dones[i]:
                     ok = bool(info.get("success", False))
                     e = self.episodes
@@ -502,7 +594,8 @@ def episode_logger(gamma: float):
                     e["progress"].append(self.best[i])
                     e["end_x"].append(float(info["xy"][0]))
                     e["end_y"].append(float(info["xy"][1]))
-                    self.ret[i], self.length[i], self.best[i] = 0.0, 0, 0.0
+                    e["falls"].append(int(self.falls[i]))
+                    self.ret[i], self.length[i], self.best[i], self.falls[i] = 0.0, 0, 0.0, 0
             return True
 
     return EpisodeLogger()
@@ -533,7 +626,7 @@ def train_agent(cfg: SACConfig, phi=None, progress: bool = False) -> dict:
     t0 = time.perf_counter()
     venv = make_vec_env(lambda: make_env(cfg, phi), n_envs=cfg.n_envs, seed=cfg.seed)
     model = make_sac(cfg, venv)
-    log = episode_logger(cfg.gamma)
+    log = episode_logger(cfg.gamma, cfg.maze)
     model.learn(cfg.total_steps, callback=log, progress_bar=False)
     venv.close()
     wall = time.perf_counter() - t0
@@ -548,7 +641,7 @@ def run_file(root: Path, cfg: SACConfig) -> Path:
 def get_agent(cfg: SACConfig, phi=None, store: RunStore | None = None, out: Path | None = None) -> dict:
     """The run of ``cfg``: from ``out`` or the stored directory if there with this config, else trained
     (into ``out`` when given, else into the run store). The dict of :func:`train_agent` plus ``config``."""
-    for root in (out, stored_dir()):
+    for root in (out, stored_dir(cfg.maze)):
         if root is not None and run_file(root, cfg).is_file():
             data = json.loads(run_file(root, cfg).read_text())
             if C.identity(data["config"]) == C.identity(cfg):
@@ -587,7 +680,7 @@ def run_agents(cfgs: list, phis: dict, store: RunStore, out: Path | None, proces
     def have(c):
         return any(root is not None and run_file(root, c).is_file()
                    and C.identity(json.loads(run_file(root, c).read_text())["config"]) == C.identity(c)
-                   for root in (out, stored_dir())) or (out is None and store.has(c, kind="sac-shaping"))
+                   for root in (out, stored_dir(c.maze))) or (out is None and store.has(c, kind="sac-shaping"))
 
     missing = [(c, phi_of(c), store.root, out) for c in cfgs if not have(c)]
     run_parallel(_agent_worker, missing, processes, progress, desc=f"{desc}: {len(missing)} SAC runs")
@@ -595,7 +688,7 @@ def run_agents(cfgs: list, phis: dict, store: RunStore, out: Path | None, proces
 
 
 # --- the experiment -------------------------------------------------------------------------------
-def agent_config(exp: PointMazeShapingConfig, variant: str, seed: int, scale: float, where: dict) -> SACConfig:
+def agent_config(exp: ShapingSACConfig, variant: str, seed: int, scale: float, where: dict) -> SACConfig:
     source = VARIANTS[variant][0]
     return C.replace(exp.agent, variant=variant, seed=seed, reward_scale=float(scale),
                      representation=where.get((source, seed), ""))
@@ -612,7 +705,7 @@ def search_score(run: dict, total_steps: int, num_points: int = 200) -> tuple[fl
     return (float(np.interp(x, e["steps"], e["success"]).mean()), float(np.interp(x, e["steps"], e["progress"]).mean()))
 
 
-def best_scales(exp: PointMazeShapingConfig, search: dict) -> dict:
+def best_scales(exp: ShapingSACConfig, search: dict) -> dict:
     """{variant: the scale of search_scales with the highest :func:`search_score`} (the first of equals)."""
     out = {}
     for v in exp.variants:
@@ -621,7 +714,7 @@ def best_scales(exp: PointMazeShapingConfig, search: dict) -> dict:
     return out
 
 
-def curves(exp: PointMazeShapingConfig, runs: dict) -> dict:
+def curves(exp: ShapingSACConfig, runs: dict) -> dict:
     """The runs as the gridworld trainer's result (:func:`erl_lite.evaluate.shaping.train_shaping`), so
     that its curve and verdict functions apply: agent a is variant ``variants[a // num_seeds]``, seed
     ``seeds[a]``; per episode, [A, max episodes] arrays padded with NaN."""
@@ -638,17 +731,17 @@ def curves(exp: PointMazeShapingConfig, runs: dict) -> dict:
     return out
 
 
-def get_pointmaze_shaping(budget: str | None = None, processes: int | None = None, progress: bool = True,
-                          store: RunStore | None = None, out: str | Path | None = None, search_only: bool = False,
-                          command: str | None = None, **overrides) -> dict:
-    """Figure 7's PointMaze runs at ``budget``: the reward-scale search, then every seed at the best scale.
+def get_sac_shaping(budget: str | None = None, maze: str = "pointmaze", processes: int | None = None,
+                    progress: bool = True, store: RunStore | None = None, out: str | Path | None = None,
+                    search_only: bool = False, command: str | None = None, **overrides) -> dict:
+    """Figure 7's runs in ``maze`` at ``budget``: the reward-scale search, then every seed at the best scale.
 
-    Runs are read from ``out`` (the CLI's directory) or the stored ``results/pointmaze/shaping/`` when
+    Runs are read from ``out`` (the CLI's directory) or the stored ``results/<maze>/shaping/`` when
     their config is this budget's, else trained (into ``out``, or the run store), ``processes`` at a time.
     ``search_only``: stop after the search (returns ``config``, ``scales``, ``search``, ``search_runs``).
 
     Returns:
-        :func:`curves`'s dict plus ``config`` (the :class:`PointMazeShapingConfig`), ``scales`` ({variant:
+        :func:`curves`'s dict plus ``config`` (the :class:`ShapingSACConfig`), ``scales`` ({variant:
         chosen scale}), ``search`` ({(variant, scale): (success, progress) of :func:`search_score`}),
         ``runs`` ({(variant, seed): run dict}), ``search_runs``, ``representations`` ({(source, seed):
         where}), ``representation_results``, ``wall_s`` (the runs' summed training time).
@@ -658,7 +751,7 @@ def get_pointmaze_shaping(budget: str | None = None, processes: int | None = Non
     out = None if out is None else Path(out)
     if processes is None and budget == "smoke":
         processes = 1  # smoke runs take a second; a worker process takes seconds to import torch
-    exp = pointmaze_shaping_preset(budget, **overrides)
+    exp = shaping_preset(budget, maze, **overrides)
     phis, where, rep_results = get_representations(exp, budget, store, out, progress, command, processes)
 
     # --- the reward-scale search on one seed, every variant
@@ -686,8 +779,9 @@ def get_pointmaze_shaping(budget: str | None = None, processes: int | None = Non
 
 
 
-# --- the CLI: `python -m erl_lite shaping --budget book --out results/pointmaze/shaping` ---------------
-def run_cli(budget: str | None, out: str | Path, processes: int | None, search_only: bool, command: str) -> dict:
+# --- the CLI: `python -m erl_lite shaping --env pointmaze --budget book --out results/pointmaze/shaping` --
+def run_cli(budget: str | None, out: str | Path, processes: int | None, search_only: bool, command: str,
+            maze: str = "pointmaze") -> dict:
     """Train every missing run of the budget into ``out`` (resumable: finished runs are kept), appending a
     segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status, the runs
     it trained."""
@@ -702,7 +796,7 @@ def run_cli(budget: str | None, out: str | Path, processes: int | None, search_o
     segments = json.loads(prov_path.read_text())["segments"] if prov_path.is_file() else []
     before = {p.relative_to(out).as_posix() for p in out.rglob("*.json")}
     commit, dirty = git_commit()
-    segment = dict(command=command, budget=budget, git_commit=commit, uncommitted_package_changes=dirty,
+    segment = dict(command=command, maze=maze, budget=budget, git_commit=commit, uncommitted_package_changes=dirty,
                    machine=machine(), processes=processes,
                    started_utc=datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), status="running")
     t0 = time.perf_counter()
@@ -716,7 +810,7 @@ def run_cli(budget: str | None, out: str | Path, processes: int | None, search_o
 
     write("running")
     try:
-        result = get_pointmaze_shaping(budget, processes, True, None, out, search_only, command)
+        result = get_sac_shaping(budget, maze, processes, True, None, out, search_only, command)
     except BaseException as err:
         write(f"stopped: {type(err).__name__}")
         raise

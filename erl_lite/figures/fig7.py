@@ -173,7 +173,7 @@ def fig7(budget: str):
     """Figure 7: success rate and goal-task return against environment steps, the three gridworlds and
     the PointMaze (its book-budget runs are read from results/pointmaze/shaping/)."""
     results = shaping.get_shaping(ENVS, budget=budget)
-    point = shaping_sac.get_pointmaze_shaping(budget)
+    point = shaping_sac.get_sac_shaping(budget)
     n = len(results) + 1
     fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 7.9), squeeze=False)
     for row, (key, ylabel) in enumerate(PANELS):
