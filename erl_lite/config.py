@@ -377,7 +377,7 @@ def to_dict(cfg) -> dict:
 # config's identity (its run-store hash, a checkpoint's check), so those runs still match.
 LATER_FIELDS = {"representation": "learned", "low_update": "a2c", "ppo_epochs": 10, "ppo_minibatches": 32,
                 "ppo_clip": 0.2, "ppo_lr": 3e-4, "low_gamma": 0.99, "gae_lambda": 0.95, "obs_norm": False,
-                "maze": "pointmaze"}
+                "maze": "pointmaze", "torque_scale": 1.0}
 
 
 def identity(config) -> dict:

@@ -200,12 +200,15 @@ def test_figure7_at_smoke_reuses_the_evaluation_runs(tmp_path, monkeypatch):
     erl_dense = umaze["variants"]["erl-dense"]
     assert len(erl_dense["success"]) == 2 and len(erl_dense["steps"][0]) == len(erl_dense["success"][0])
     assert len(umaze["verdicts"]) == len(shaping.CLAIMS)
-    assert set(payload["data"]) == {"umaze", "tmaze", "fourrooms", "pointmaze"}
-    point = payload["data"]["pointmaze"]
-    assert set(point["variants"]) == {"l2", "sparse"} and point["seeds"] == [0, 1]
-    l2 = point["variants"]["l2"]
-    assert l2["reward_scale"] == 1.0 and len(l2["success"]) == 2 and l2["steps"][0] == [30, 60, 90]
-    assert len(fig.axes) == 8  # 2 rows x (3 gridworlds + PointMaze)
+    assert set(payload["data"]) == {"umaze", "tmaze", "fourrooms", "pointmaze", "antmaze"}
+    for maze in ("pointmaze", "antmaze"):
+        point = payload["data"][maze]
+        assert set(point["variants"]) == {"l2", "sparse"} and point["seeds"] == [0, 1]
+        assert point["agent"]["maze"] == maze
+        l2 = point["variants"]["l2"]
+        assert l2["reward_scale"] == 1.0 and len(l2["success"]) == 2 and l2["steps"][0] == [30, 60, 90]
+    assert payload["data"]["antmaze"]["agent"]["eps"] == 0.5
+    assert len(fig.axes) == 10  # 2 rows x (3 gridworlds + PointMaze + AntMaze)
 
     def boom(*args, **kwargs):
         raise AssertionError("retrained stored shaping curves")

@@ -86,6 +86,14 @@ def test_experiment_searches_then_trains_the_other_seeds_and_caches(tmp_path, mo
         assert res["runs"][v, 1]["config"]["reward_scale"] == res["scales"][v]
     assert res["steps"].shape[0] == 4 and np.nanmax(res["steps"]) == 120
     assert len(list(store.root.glob("sac-shaping-*"))) == 6  # 2 variants x (2 search runs + 1 other seed)
+    # the chapter's table: each seed's last 10% of episodes (here the last one of three), by hand
+    summary = S.final_summary(res)
+    for v in ("l2", "sparse"):
+        for i, seed in enumerate((0, 1)):
+            e = res["runs"][v, seed]["episodes"]
+            assert summary[v]["success"][i] == e["success"][-1] and summary[v]["progress"][i] == e["progress"][-1]
+            assert summary[v]["whole"][i] == np.mean(e["success"]) and summary[v]["episodes"][i] == 3
+            assert summary[v]["falls"][i] == e["falls"][-1] == 0  # the point never falls
 
     def no_training(*args, **kwargs):
         raise AssertionError("a stored run was trained again")
@@ -187,10 +195,11 @@ def test_book_representations_come_from_the_stored_runs(tmp_path):
 
 
 
-def test_the_book_budget_panel_is_read_whole_from_the_stored_runs(tmp_path, monkeypatch):
+@pytest.mark.parametrize("maze", S.MAZES)
+def test_the_book_budget_panel_is_read_whole_from_the_stored_runs(tmp_path, monkeypatch, maze):
     # a book build must not train any SAC agent or representation: every run of the book budget is stored
-    if S.stored_dir() is None or not (S.stored_dir() / "provenance.json").is_file():
-        pytest.skip("no stored PointMaze shaping runs (not a checkout)")
+    if S.stored_dir(maze) is None or not (S.stored_dir(maze) / "provenance.json").is_file():
+        pytest.skip(f"no stored {maze} shaping runs (not a checkout)")
 
     def boom(*args, **kwargs):
         raise AssertionError("trained a run the book budget should read from results/")
@@ -198,11 +207,33 @@ def test_the_book_budget_panel_is_read_whole_from_the_stored_runs(tmp_path, monk
     monkeypatch.setattr(S, "train_agent", boom)
     monkeypatch.setattr("erl_lite.laprep_mujoco.train", boom)
     store = RunStore(tmp_path / "runs")
-    pm = S.get_sac_shaping("book", processes=1, progress=False, store=store)
+    pm = S.get_sac_shaping("book", maze, processes=1, progress=False, store=store)
     exp = pm["config"]
+    assert exp.maze == maze and all(r["config"]["maze"] == maze for r in pm["runs"].values()
+                                    if "maze" in r["config"])
     assert len(pm["runs"]) == len(exp.variants) * len(exp.seeds)
     assert len(pm["search_runs"]) == len(exp.variants) * len(exp.search_scales)
     assert not store.root.exists()
+
+
+def test_the_antmaze_phi_is_the_long_runs_at_its_pinned_update(tmp_path):
+    # every AntMaze agent shapes with one phi, copied from the long run at ANT_PHI's update
+    path = None if S.stored_dir("antmaze") is None else S.stored_dir("antmaze") / S.ANT_PHI["file"]
+    if path is None or not path.is_file():
+        pytest.skip("no stored AntMaze phi (not a checkout)")
+    result, where = S.get_erl(0, "book", maze="antmaze")
+    assert where == f"results/antmaze/shaping/{S.ANT_PHI['file']}"
+    phi = S.phi_from_result(result, "antmaze")
+    assert phi.scale == 10.0 and phi(np.zeros((3, 2))).shape == (3, 2)
+    with pytest.raises(FileNotFoundError, match="only seed 0"):
+        S.get_erl(1, "book", maze="antmaze")
+    # pin_ant_phi refuses a run at another update
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "history.json").write_text('[{"update": 10}]')
+    with pytest.raises(ValueError, match="not ANT_PHI's"):
+        S.pin_ant_phi(run)
+
 
 def test_reward_promise_in_the_antmaze_from_the_corridor_distance_and_from_the_position():
     from erl_lite.envs.antmaze import AntMazeTask

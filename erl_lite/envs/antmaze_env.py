@@ -35,7 +35,8 @@ class AntMazeEnv(gym.Env):
     as ``achieved_goal``.
 
     ## Action Space
-    ``Box(-1, 1, (8,), float32)``: the 8 hip and ankle torques, as ``Ant-v5``.
+    ``Box(-1, 1, (8,), float32)``: the 8 hip and ankle torques, as ``Ant-v5``, times
+    ``action_scale`` (0.5: half the range, as ERL's ants, ``MUJOCO_PRESETS["antmaze"]``).
 
     ## Starting State
     At rest at s0, the centre of cell (1, 1), (x, y) = (-4, 4) m, in the model's rest pose;
@@ -54,13 +55,17 @@ class AntMazeEnv(gym.Env):
 
     ## Arguments
     ``task``: the :class:`~erl_lite.envs.antmaze.AntMazeTask` (start, geometry, healthy range;
-    default :data:`FALLEN`).
+    default :data:`FALLEN`); ``action_scale``: the fraction of the torque range an action in
+    [-1, 1] spans (uniformly random actions fall 7.9 times per 1000 steps at 1, 0.7 at 0.5).
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: AntMazeTask | None = None):
+    def __init__(self, task: AntMazeTask | None = None, action_scale: float = 1.0):
+        if not 0.0 < action_scale <= 1.0:
+            raise ValueError(f"action_scale must be in (0, 1], got {action_scale}")
         self.ants = BatchedAnts(1, FALLEN if task is None else task)
+        self.action_scale = float(action_scale)
         self.task = self.ants.task
         self.scale = self.task.geometry.x_center  # half-width of the map (m)
         self.observation_space = spaces.Box(-np.inf, np.inf, (2 + OBS_DIM,), np.float32)
@@ -82,7 +87,8 @@ class AntMazeEnv(gym.Env):
         return self._obs(), {"xy": self.xy, "fell": False}
 
     def step(self, action):
-        ctrl = np.clip(np.asarray(action, dtype=np.float64).reshape(1, -1), self.ants.ctrl_low, self.ants.ctrl_high)
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(1, -1), self.ants.ctrl_low, self.ants.ctrl_high)
+        ctrl = self.action_scale * a
         fell = bool(self.ants.step(ctrl)[0])
         return self._obs(), 0.0, False, False, {"xy": self.xy, "fell": fell}
 

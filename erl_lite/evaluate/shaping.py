@@ -650,9 +650,10 @@ CLAIMS = (
 )
 
 
-def verdicts(results: dict, fraction: float = 0.1) -> list[dict]:
+def verdicts(results: dict, fraction: float = 0.1, key: str = "success") -> list[dict]:
     """Every claim of :data:`CLAIMS` on every maze of ``results``, on the final success rate (each
-    seed's mean over its last ``fraction`` of batches).
+    seed's mean over its last ``fraction`` of batches), or on another per-episode ``key`` where higher
+    is better (``progress``: how far along the corridor the SAC agents got).
 
     Each row is :func:`compare_variants`'s dict plus ``claim`` and ``holds`` (ours is ``above``).
     """
@@ -660,7 +661,7 @@ def verdicts(results: dict, fraction: float = 0.1) -> list[dict]:
     for env in results:
         for a, b, claim in CLAIMS:
             if a in results[env]["variants"] and b in results[env]["variants"]:
-                c = compare_variants(results, env, a, b, "success", fraction)
+                c = compare_variants(results, env, a, b, key, fraction)
                 rows.append(dict(c, claim=claim, holds=c["verdict"] == "above"))
     return rows
 

@@ -134,6 +134,11 @@ class SACConfig:
     """gradient steps per training phase"""
     n_envs: int = 1
     """environments stepped together (DummyVecEnv)"""
+    # Departure (AntMaze): with the full torque range SAC's first, nearly random actions flip the ant
+    # about 8 times per 1000-step episode, each a walk back from s0; ERL's ants act with half the range
+    # (MUJOCO_PRESETS["antmaze"]), where random actions fall 0.7 times per 1000 steps (AntMazeEnv).
+    torque_scale: float = 1.0
+    """AntMaze: the fraction of the torque range SAC's actions span (AntMazeEnv's action_scale)"""
 
     def __post_init__(self):
         C.check_choice(self, "maze", MAZES)
@@ -144,6 +149,8 @@ class SACConfig:
             C.check_positive_int(self, name)
         for name in ("reward_scale", "eps", "ent_coef", "tau", "lr", "buffer_size"):
             C.check_non_negative(self, name)
+        if not 0.0 < self.torque_scale <= 1.0:
+            raise ValueError(f"torque_scale must be in (0, 1], got {self.torque_scale}")
         if not self.reward_scale > 0:
             raise ValueError(f"reward_scale must be > 0, got {self.reward_scale}")
         if not 0.0 <= self.gamma <= 1.0 or not 0.0 <= self.mix_weight <= 1.0:
@@ -197,10 +204,12 @@ class ShapingSACConfig:
 # The AntMaze at the book budget, what one shared core does in about an hour (benchmarks/sac_throughput.py
 # --ant: 540-700 env steps/s at one gradient step per 4 env steps, fastest with 8 envs and 2 gradient
 # steps per vector step): 6 variants (Lap-rep's mix rewards left out) x (2 scales + 2 more seeds) = 24
-# runs of 100,000 steps (the paper: 5e6), 3 seeds, the scales {0.1, 1} (1 was the paper's best for ours).
+# runs of 100,000 steps (the paper: 5e6), 3 seeds, the scales {0.1, 1} (1 was the paper's best for ours),
+# half the torque range (SACConfig.torque_scale).
 # Every agent seed shapes with the one stored phi of Algorithm 1 (ANT_PHI) and Lap-rep's seed 0.
 ANT_VARIANTS = ("erl-dense", "erl-mix", "laprep-dense", "laprep-uniform-dense", "l2", "sparse")
-ANT_BOOK_AGENT = dict(total_steps=100_000, hidden=64, n_envs=8, train_freq=1, gradient_steps=2, eps=0.5)
+ANT_BOOK_AGENT = dict(total_steps=100_000, hidden=64, n_envs=8, train_freq=1, gradient_steps=2, eps=0.5,
+                      torque_scale=C.MUJOCO_PRESETS["antmaze"]["action_scale"])
 ANT_BOOK_SEEDS = (0, 1, 2)
 ANT_BOOK_SCALES = (0.1, 1.0)
 SMOKE_AGENT = dict(total_steps=60, learning_starts=40, hidden=16, batch_size=16, episode_length=20)
@@ -210,11 +219,12 @@ SAC_BUDGETS = {"pointmaze": {
                  search_scales=(1e-2, 1e-1, 1.0)),
     "paper": dict(agent=dict(), seeds=(0, 1, 2, 3, 4), search_scales=PAPER_SCALES),
 }, "antmaze": {
-    "smoke": dict(agent=dict(SMOKE_AGENT, eps=0.5), seeds=(0, 1), search_scales=(1.0, 0.01),
+    "smoke": dict(agent=dict(SMOKE_AGENT, eps=0.5, torque_scale=0.5), seeds=(0, 1), search_scales=(1.0, 0.01),
                   variants=ANT_VARIANTS, representation_seed=0),
     "book": dict(agent=ANT_BOOK_AGENT, seeds=ANT_BOOK_SEEDS, search_scales=ANT_BOOK_SCALES,
                  variants=ANT_VARIANTS, representation_seed=0),
-    "paper": dict(agent=dict(eps=0.5), seeds=(0, 1, 2, 3, 4), search_scales=PAPER_SCALES, representation_seed=0),
+    "paper": dict(agent=dict(eps=0.5, torque_scale=0.5), seeds=(0, 1, 2, 3, 4), search_scales=PAPER_SCALES,
+                  representation_seed=0),
 }}
 
 
@@ -550,7 +560,7 @@ def make_env(cfg: SACConfig, phi=None):
 
     if cfg.maze == "antmaze":
         from ..envs.antmaze_env import AntMazeEnv
-        base = AntMazeEnv()
+        base = AntMazeEnv(action_scale=cfg.torque_scale)
     else:
         from ..envs.pointmaze_env import PointMazeEnv
         base = PointMazeEnv()
@@ -728,6 +738,26 @@ def curves(exp: ShapingSACConfig, runs: dict) -> dict:
             arr[a, :len(y)] = y
         out[key] = arr
     out.update(variants=list(exp.variants), seeds=np.array([s for _, s in keys]))
+    return out
+
+
+def final_summary(result: dict, fraction: float = 0.1) -> dict:
+    """Per variant of a :func:`get_sac_shaping` result, each seed's last ``fraction`` of episodes:
+    {variant: dict(scale, success [S] (rate), whole [S] (success over the whole run), progress [S] (m along
+    the corridor, the best point of each episode, averaged), episodes [S] (in the whole run), falls [S]
+    (falls per episode, NaN where the runs did not record them))}, seeds in ``config.seeds`` order."""
+    out = {}
+    for v in result["variants"]:
+        last = [max(1, int(round(fraction * len(result["runs"][v, s]["episodes"]["steps"]))))
+                for s in result["config"].seeds]
+        falls = [np.mean(result["runs"][v, s]["episodes"]["falls"][-k:]) if "falls" in result["runs"][v, s]["episodes"]
+                 else np.nan for s, k in zip(result["config"].seeds, last)]
+        out[v] = dict(scale=result["scales"][v],
+                      success=np.array([y.mean() for y in shaping.final_values(result, v, "success", fraction)]),
+                      whole=np.array([y.mean() for y in shaping.final_values(result, v, "success", 1.0)]),
+                      progress=np.array([y.mean() for y in shaping.final_values(result, v, "progress", fraction)]),
+                      episodes=np.array([len(y) for y in shaping.final_values(result, v, "success", 1.0)]),
+                      falls=np.array(falls))
     return out
 
 

@@ -1,17 +1,18 @@
-"""Figure 7: reward shaping with each frozen representation, three gridworlds and the PointMaze.
+"""Figure 7: reward shaping with each frozen representation, three gridworlds, the PointMaze and the AntMaze.
 
 Success rate (top row) and the goal task's discounted return (bottom row) of an
 agent trained from s0 with each reward of :mod:`erl_lite.envs.rewards`, against
 environment steps: mean over seeds with 95% bands, each seed's curve
 exponentially smoothed (0.9) first, as in the paper. The gridworlds' agent is an
 actor-critic (:mod:`erl_lite.evaluate.shaping`, per batch of 80 episodes), the
-PointMaze's is stable-baselines3's SAC (:mod:`erl_lite.evaluate.shaping_sac`,
-per episode). The AntMaze panel is not here.
+PointMaze's and the AntMaze's is stable-baselines3's SAC
+(:mod:`erl_lite.evaluate.shaping_sac`, per episode; the AntMaze's at a small
+fraction of the paper's length, as its chapter says).
 
 The JSON holds every curve per seed, unsmoothed (steps and values per batch or
 episode), the smoothed means on the common step grid, each seed's final success
 rate, and the verdicts of :func:`erl_lite.evaluate.shaping.verdicts`; for the
-PointMaze also the reward-scale search and the scale each variant trained with.
+continuous mazes also the reward-scale search and the scale each variant trained with.
 """
 from __future__ import annotations
 
@@ -110,9 +111,12 @@ def gridworld_figure(results: dict, budget: str):
     return fig
 
 
-def plot_pointmaze(axes, result: dict, num_points: int = 100, smooth: float = 0.9, titles: bool = True):
-    """The PointMaze column: success (``axes[0]``) and goal-task return (``axes[1]``) of every variant,
-    mean over seeds with its 95% band, against environment steps."""
+MAZE_NAMES = {"pointmaze": "PointMaze", "antmaze": "AntMaze"}
+
+
+def plot_sac(axes, result: dict, num_points: int = 100, smooth: float = 0.9, titles: bool = True):
+    """A continuous maze's column: success (``axes[0]``) and goal-task return (``axes[1]``) of every
+    variant, mean over seeds with its 95% band, against environment steps."""
     cfg = result["config"]
     for ax, (key, ylabel) in zip(axes, PANELS):
         for v in result["variants"]:
@@ -126,29 +130,32 @@ def plot_pointmaze(axes, result: dict, num_points: int = 100, smooth: float = 0.
         else:  # gamma^(t-1) of arrivals hundreds of steps in: small, so the axis follows the data
             ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]))
     if titles:
-        axes[0].set_title(f"PointMaze (SAC): goal 6 m along the corridor, 2 m through the wall;\n"
-                          f"episodes of {cfg.agent.episode_length} steps, success within "
+        task = shaping_sac.maze_task(cfg.maze)
+        along, straight = task.corridor.length, float(np.linalg.norm(task.goal_xy - task.s0_xy))
+        axes[0].set_title(f"{MAZE_NAMES[cfg.maze]} (SAC): goal {along:g} m along the corridor, {straight:g} m "
+                          f"through the wall;\nepisodes of {cfg.agent.episode_length} steps, success within "
                           f"{cfg.agent.eps:g} m", fontsize=10)
 
 
-def pointmaze_figure(result: dict, budget: str):
-    """Figure 7's PointMaze panel on its own: success rate and goal-task return against steps."""
+def sac_figure(result: dict, budget: str):
+    """Figure 7's panel of a continuous maze on its own: success rate and goal-task return against steps."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    plot_pointmaze(axes, result, titles=False)
+    plot_sac(axes, result, titles=False)
     axes[0].set_ylabel(PANELS[0][1])
     axes[1].set_ylabel(PANELS[1][1])
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     cfg = result["config"]
-    fig.suptitle(f"Reward shaping in the PointMaze (Figure 7): SAC, mean and 95% band over {len(cfg.seeds)} "
-                 f"seeds, EMA 0.9 ({budget} budget; x: each variant's reward scale)", fontsize=10)
+    fig.suptitle(f"Reward shaping in the {MAZE_NAMES[cfg.maze]} (Figure 7): SAC, mean and 95% band over "
+                 f"{len(cfg.seeds)} seeds, EMA 0.9 ({budget} budget, {cfg.agent.total_steps:,} steps per run; "
+                 f"x: each variant's reward scale)", fontsize=10)
     fig.tight_layout(rect=(0, 0.16, 1, 1))
     return fig
 
 
-def pointmaze_data(result: dict, fraction: float = 0.1) -> dict:
-    """The JSON of Figure 7's PointMaze panel: the setting, the reward-scale search, per variant every
-    seed's curves (per episode) and its scale, and the verdicts."""
+def sac_data(result: dict, fraction: float = 0.1) -> dict:
+    """The JSON of Figure 7's panel of a continuous maze: the setting, the reward-scale search, per variant
+    every seed's curves (per episode) and its scale, and the verdicts."""
     cfg = result["config"]
     data = {"agent": {k: v for k, v in vars(cfg.agent).items() if k not in ("variant", "seed", "reward_scale",
                                                                               "representation")},
@@ -162,30 +169,32 @@ def pointmaze_data(result: dict, fraction: float = 0.1) -> dict:
         source, kind = shaping_sac.VARIANTS[v]
         data["variants"][v] = variant_entry(result, v, shaping_sac.EPISODE_KEYS, fraction, label=shaping_sac.LABELS[v],
                                             source=source, kind=kind, reward_scale=result["scales"][v])
-    data["verdicts"] = shaping.verdicts({shaping_sac.ENV: result}, fraction)
-    data["summary"] = shaping.describe({shaping_sac.ENV: result}, shaping_sac.ENV, fraction, "episodes")
+    data["verdicts"] = shaping.verdicts({cfg.maze: result}, fraction)
+    data["summary"] = shaping.describe({cfg.maze: result}, cfg.maze, fraction, "episodes")
     return data
 
 
-@register("fig7", "Figure 7: reward shaping with each representation (3 gridworlds, PointMaze with SAC), "
-                  "success and return vs steps")
+@register("fig7", "Figure 7: reward shaping with each representation (3 gridworlds; PointMaze and AntMaze "
+                  "with SAC), success and return vs steps")
 def fig7(budget: str):
-    """Figure 7: success rate and goal-task return against environment steps, the three gridworlds and
-    the PointMaze (its book-budget runs are read from results/pointmaze/shaping/)."""
+    """Figure 7: success rate and goal-task return against environment steps, the three gridworlds, the
+    PointMaze and the AntMaze (their book-budget runs are read from results/<maze>/shaping/)."""
     results = shaping.get_shaping(ENVS, budget=budget)
-    point = shaping_sac.get_sac_shaping(budget)
-    n = len(results) + 1
+    sac = {maze: shaping_sac.get_sac_shaping(budget, maze) for maze in shaping_sac.MAZES}
+    n = len(results) + len(sac)
     fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 7.9), squeeze=False)
     for row, (key, ylabel) in enumerate(PANELS):
-        plot_shaping(axes[row, :-1], results, key, ylabel, titles=row == 0)
-    plot_pointmaze(axes[:, -1], point)
+        plot_shaping(axes[row, :len(results)], results, key, ylabel, titles=row == 0)
+    for col, result in enumerate(sac.values(), len(results)):
+        plot_sac(axes[:, col], result)
     labels = {}
-    for ax in (axes[0, 0], axes[0, -1]):
+    for ax in (axes[0, 0], *axes[0, len(results):]):
         for h, label in zip(*ax.get_legend_handles_labels()):
             labels.setdefault(label, h)
     fig.legend(list(labels.values()), list(labels), loc="lower center", ncol=5, fontsize=7.5, frameon=False)
     seeds = len(next(iter(results.values()))["config"].seeds)
-    fig.suptitle(f"Reward shaping from $s_0$ (Figure 7): mean and 95% band over {seeds} seeds (PointMaze: "
-                 f"{len(point['config'].seeds)}), each smoothed by EMA 0.9 ({budget} budget)")
+    fig.suptitle(f"Reward shaping from $s_0$ (Figure 7): mean and 95% band over {seeds} seeds ("
+                 + ", ".join(f"{MAZE_NAMES[m]}: {len(r['config'].seeds)}" for m, r in sac.items())
+                 + f"), each smoothed by EMA 0.9 ({budget} budget)")
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    return fig, dict(figure_data(results), pointmaze=pointmaze_data(point))
+    return fig, dict(figure_data(results), **{maze: sac_data(result) for maze, result in sac.items()})
