@@ -145,6 +145,11 @@ def test_cli_smoke_writes_provenance_and_resumes(tmp_path, env):
     seg = prov["segments"][-1]
     assert seg["status"] == "finished" and seg["command"].startswith("python -m erl_lite hierarchy")
     assert {"git_commit", "machine", "wall_s"} <= set(seg)
+    # which stored ERL run each high-level seed calls the skills of, and at which update
+    for seed, source in seg["skills"].items():
+        name = HM.STORED_ERL[env].format(seed=int(seed))
+        run = erl.experiments.stored_run(name)
+        assert source == f"results/{name} at update {None if run is None else run['history'][-1]['update']}"
     curves = json.loads((out / "curves-s0.json").read_text())
     assert np.array(curves["success"]).shape == (4, 2)
     stamp = (out / "curves-s0.json").stat().st_mtime_ns

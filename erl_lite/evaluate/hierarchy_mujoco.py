@@ -630,6 +630,20 @@ def from_json(data: dict, root: Path | None) -> dict:
     return out
 
 
+def skills_source(env: str, budget: str | None = None) -> dict:
+    """{high-level seed: "results/<run> at update <u>"}: the stored ERL run whose skills each seed calls
+    and the update its networks are at now (the AntMaze run goes on between sessions)."""
+    from ..experiments import results_dir
+
+    out = {}
+    for seed in hierarchy_preset(env, C.get_budget(budget)).seeds:
+        name = STORED_ERL[env].format(seed=seed)
+        hist = None if results_dir() is None else results_dir() / name / "history.json"
+        update = json.loads(hist.read_text())[-1]["update"] if hist is not None and hist.is_file() else None
+        out[str(seed)] = f"results/{name} at update {update}"
+    return out
+
+
 def run_cli(env: str, budget: str | None, out: str | Path, processes: int, command: str) -> dict:
     """Train what is missing of ``env``'s Figure 8 runs into ``out`` (finished options are kept), appending
     a segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status."""
@@ -645,7 +659,7 @@ def run_cli(env: str, budget: str | None, out: str | Path, processes: int, comma
     segments = json.loads(prov_path.read_text())["segments"] if prov_path.is_file() else []
     commit, dirty = git_commit()
     segment = dict(command=command, budget=budget, git_commit=commit, uncommitted_package_changes=dirty,
-                   machine=machine(), processes=processes,
+                   machine=machine(), processes=processes, skills=skills_source(env, budget),
                    started_utc=datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), status="running")
     t0 = time.perf_counter()
 
