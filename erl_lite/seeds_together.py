@@ -67,32 +67,81 @@ from .losses import safe_norm
 from .networks import MLP, one_torch_thread
 
 
-CHUNK = 64  # rows per partial sum of a weight gradient in RowLinear
+def seed_sums(dy: torch.Tensor, x: torch.Tensor | None, counts: list[int]) -> tuple[torch.Tensor | None, torch.Tensor]:
+    """Each seed's sums over its own rows: ``dy[i, :m_i]^T x[i, :m_i]`` and ``dy[i, :m_i].sum(0)``.
+
+    One product per seed of the seed's own size, so that the padding its batch-mates set adds
+    nothing to its sum (a batched product over all M rows blocks its sum by M, which would move
+    the rounding).
+
+    Args:
+        dy: [S, M, o]; x: [S, M, i] or None; counts: [S] rows of each seed that are not padding.
+    Returns:
+        ([S, o, i] or None, [S, o]).
+    """
+    S, _, o = dy.shape
+    dw = None if x is None else dy.new_empty((S, o, x.shape[-1]))
+    db = dy.new_empty((S, o))
+    for i, m in enumerate(counts):
+        if x is not None:
+            torch.mm(dy[i, :m].T, x[i, :m], out=dw[i])
+        torch.sum(dy[i, :m], 0, out=db[i])
+    return dw, db
 
 
-class RowLinear(torch.autograd.Function):
-    """``y = x W^T + b`` for S seeds' padded rows, whose weight gradient does not depend on the padding.
+class MLPRows(torch.autograd.Function):
+    """:class:`StackedMLP` on each seed's own rows, padded, with gradients that do not depend on the padding.
 
-    A matrix product that sums over rows (the weight gradient ``dy^T x``) blocks its sum by
-    the number of rows, so appending zero rows moves its rounding. Here the rows are summed
-    in chunks of :data:`CHUNK` (one batched product of fixed size per chunk), then the chunks
-    in order: chunks of padding add exact zeros. ``forward(x [S, M, i], w [S, o, i], b [S, o])
-    -> [S, M, o]``, M a multiple of :data:`CHUNK`.
+    ``forward(first_w, first_b, second_w, second_b, head_w, head_b, states [S, M], extra [S, M, x] or None,
+    counts [S], table) -> [S, M, out]``. Seed i's rows are its first ``counts[i]``, then padding (any
+    state; its output gradient is zero). Without ``table`` the rows go through the network; with
+    ``table = (a1, a2, out, rows)`` (:meth:`StackedMLP.activations` at the same weights, and [S, M]
+    rows of it) they are read from it, and only the backward runs on the rows. The backward is the
+    one autograd takes through the forward, but every sum over rows is the seed's own
+    (:func:`seed_sums`).
     """
 
     @staticmethod
-    def forward(ctx, x, w, b):
-        ctx.save_for_backward(x, w)
-        return torch.baddbmm(b[:, None, :], x, w.transpose(1, 2))
+    def forward(ctx, first_w, first_b, second_w, second_b, head_w, head_b, states, extra, counts, table):
+        S, M = states.shape
+        n, H = first_w.shape[1] - (0 if extra is None else extra.shape[-1]), first_w.shape[-1]
+        flat = (states + (torch.arange(S) * first_w.shape[1])[:, None]).reshape(-1)  # rows of the flattened first_w
+        if table is None:
+            h = first_w.reshape(-1, H).index_select(0, flat).view(S, M, H)
+            if extra is not None:
+                h = h + torch.baddbmm(first_b[:, None, :], extra, first_w[:, n:])
+            else:
+                h = h + first_b[:, None, :]
+            a1 = torch.tanh(h)
+            a2 = torch.tanh(torch.baddbmm(second_b[:, None, :], a1, second_w.transpose(1, 2)))
+            out = torch.baddbmm(head_b[:, None, :], a2, head_w.transpose(1, 2))
+            ctx.save_for_backward(second_w, head_w, flat, extra, a1, a2)
+        else:
+            t1, t2, t_out, rows = table
+            out = take(t_out, rows)
+            ctx.save_for_backward(second_w, head_w, flat, extra, t1, t2, rows)
+        ctx.table, ctx.counts, ctx.first_shape = table is not None, counts, first_w.shape
+        return out
 
     @staticmethod
-    def backward(ctx, dy):
-        x, w = ctx.saved_tensors
-        S, M, i = x.shape
-        C = M // CHUNK
-        dx = torch.bmm(dy, w)
-        dw = torch.matmul(dy.reshape(S, C, CHUNK, -1).transpose(2, 3), x.reshape(S, C, CHUNK, i)).sum(1)
-        return dx, dw, dy.sum(1)
+    def backward(ctx, d_out):
+        if ctx.table:
+            second_w, head_w, flat, extra, t1, t2, rows = ctx.saved_tensors
+            a1, a2 = take(t1, rows), take(t2, rows)  # [S, M, H]
+        else:
+            second_w, head_w, flat, extra, a1, a2 = ctx.saved_tensors
+        counts, (S, R, H) = ctx.counts, ctx.first_shape
+        d_head_w, d_head_b = seed_sums(d_out, a2, counts)
+        d2 = torch.ops.aten.tanh_backward(torch.bmm(d_out, head_w), a2)
+        d_second_w, d_second_b = seed_sums(d2, a1, counts)
+        d1 = torch.ops.aten.tanh_backward(torch.bmm(d2, second_w), a1)
+        _, d_first_b = seed_sums(d1, None, counts)
+        d_first_w = d1.new_zeros((S * R, H)).index_add_(0, flat, d1.reshape(-1, H)).view(S, R, H)
+        if extra is not None:
+            x = extra.shape[-1]
+            for i, m in enumerate(counts):  # the extra inputs' rows of first_w: [x, H] per seed
+                torch.mm(extra[i, :m].T, d1[i, :m], out=d_first_w[i, R - x:])
+        return d_first_w, d_first_b, d_second_w, d_second_b, d_head_w, d_head_b, None, None, None, None
 
 
 class StackedMLP(nn.Module):
@@ -119,14 +168,12 @@ class StackedMLP(nn.Module):
                 stacked = stacked.transpose(1, 2).contiguous()
             self.register_parameter(f"{layer}_{kind[0]}", nn.Parameter(stacked.clone()))
 
-    def table(self, extra: torch.Tensor | None = None) -> torch.Tensor:
-        """Every seed's :meth:`MLP.table`: outputs at every state (and every row of ``extra``), with grad.
+    def params(self) -> tuple[torch.Tensor, ...]:
+        """The six stacked parameters in the order :class:`MLPRows` takes them."""
+        return self.first_w, self.first_b, self.second_w, self.second_b, self.head_w, self.head_b
 
-        Args:
-            extra: [E, extra] real inputs paired with every state (the same for every seed), or None.
-        Returns:
-            [S, n_states, out] without ``extra``; [S, n_states * E, out] with it, row ``s * E + e``.
-        """
+    def first_layer(self, extra: torch.Tensor | None = None) -> torch.Tensor:
+        """[S, n_states (* E), H] the first layer's pre-activation at every state (and every row of ``extra``)."""
         n, S = self.n_states, self.first_w.shape[0]
         h = self.first_w[:, :n] + self.first_b[:, None, :]  # [S, n, H]
         if self.extra:
@@ -136,33 +183,48 @@ class StackedMLP(nn.Module):
             else:  # written row-major at once (the broadcast sum may come out permuted, and reshape copy it)
                 pairs = h.new_empty((S, n, len(extra), h.shape[-1]))
                 h = torch.add(h[:, :, None, :], e[:, None], out=pairs).view(S, -1, h.shape[-1])
-        h = torch.tanh(h)
+        return h
+
+    def table(self, extra: torch.Tensor | None = None) -> torch.Tensor:
+        """Every seed's :meth:`MLP.table`: outputs at every state (and every row of ``extra``), with grad.
+
+        Args:
+            extra: [E, extra] real inputs paired with every state (the same for every seed), or None.
+        Returns:
+            [S, n_states, out] without ``extra``; [S, n_states * E, out] with it, row ``s * E + e``.
+        """
+        h = torch.tanh(self.first_layer(extra))
         h = torch.tanh(torch.baddbmm(self.second_b[:, None, :], h, self.second_w.transpose(1, 2)))
         return torch.baddbmm(self.head_b[:, None, :], h, self.head_w.transpose(1, 2))
 
-    def rows(self, states: torch.Tensor, extra: torch.Tensor | None = None) -> torch.Tensor:
-        """Every seed's :meth:`MLP.forward` on its own rows, with grad.
+    @torch.no_grad()
+    def activations(self, extra: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`table` without grad, with both hidden layers' outputs, for :meth:`rows` to read from.
+
+        Returns:
+            (a1 [S, R, H], a2 [S, R, H], out [S, R, out]), R = n_states (* E) rows as :meth:`table`'s.
+        """
+        a1 = self.first_layer(extra).tanh_()
+        a2 = torch.baddbmm(self.second_b[:, None, :], a1, self.second_w.transpose(1, 2)).tanh_()
+        return a1, a2, torch.baddbmm(self.head_b[:, None, :], a2, self.head_w.transpose(1, 2))
+
+    def rows(self, states: torch.Tensor, extra: torch.Tensor | None, counts: list[int],
+             table: tuple | None = None) -> torch.Tensor:
+        """Every seed's :meth:`MLP.forward` on its own rows, with grad (:class:`MLPRows`).
 
         The rows of a seed are its own (the distinct inputs its batch visited), padded at the
         end to a common length that the other seeds set; the padding changes nothing in the
-        seed's outputs nor in its gradients (:class:`RowLinear`).
+        seed's outputs nor in its gradients.
 
         Args:
-            states: [S, M] long states, M a multiple of :data:`CHUNK`.
-            extra: [S, M, extra] real inputs, or None.
+            states: [S, M] long states; extra: [S, M, extra] real inputs, or None;
+            counts: [S] each seed's rows before its padding;
+            table: None, or ``(*self.activations(...), rows)`` with rows [S, M] of that table: the
+                outputs are read from it (the same weights), not computed again.
         Returns:
             [S, M, out].
         """
-        n, S, H = self.n_states, self.first_w.shape[0], self.first_w.shape[-1]
-        rows = states + (torch.arange(S) * (n + self.extra))[:, None]  # rows of the flattened first_w
-        h = self.first_w.reshape(-1, H).index_select(0, rows.reshape(-1)).view(S, -1, H)  # [S, M, H]
-        if self.extra:
-            h = h + RowLinear.apply(extra, self.first_w[:, n:].transpose(1, 2), self.first_b)
-        else:
-            h = h + self.first_b[:, None, :]
-        h = torch.tanh(h)
-        h = torch.tanh(RowLinear.apply(h, self.second_w, self.second_b))
-        return RowLinear.apply(h, self.head_w, self.head_b)
+        return MLPRows.apply(*self.params(), states, extra, counts, table)
 
     @torch.no_grad()
     def unstack(self, mlps: list[MLP]) -> None:
@@ -171,6 +233,39 @@ class StackedMLP(nn.Module):
             for layer, kind in self.NAMES:
                 value = getattr(self, f"{layer}_{kind[0]}")[i]
                 getattr(getattr(m, layer), kind).copy_(value.T if (layer, kind) == ("first", "weight") else value)
+
+
+class RMSprop:
+    """:class:`torch.optim.RMSprop` (no momentum, not centred), the same steps bit for bit, faster where no gradient came.
+
+    Rows of a one-hot network's first layer for states outside the batch have gradient 0 and a
+    running average ``square_avg`` of 0, whose square root torch computes ~10x slower than that
+    of a positive number. Any average below ``floor`` gives ``sqrt(avg) + eps == eps`` in float32
+    (its root is 2^-30 eps, far below half an ulp of eps), so averages are clamped to ``floor``
+    before the root: the step is unchanged.
+
+    Args:
+        params: the parameters; lr, alpha, eps: as torch's (alpha 0.99, eps 1e-8 its defaults).
+    """
+
+    def __init__(self, params, lr: float, alpha: float = 0.99, eps: float = 1e-8):
+        self.params, self.lr, self.alpha, self.eps = list(params), lr, alpha, eps
+        self.floor = (eps * 2.0 ** -30) ** 2
+        self.state = {p: {"square_avg": torch.zeros_like(p)} for p in self.params}
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        for p in self.params:
+            if p.grad is None:
+                continue
+            grad, square_avg = p.grad, self.state[p]["square_avg"]
+            square_avg.mul_(self.alpha).addcmul_(grad, grad, value=1 - self.alpha)
+            avg = square_avg.clamp_min(self.floor).sqrt_().add_(self.eps)
+            p.addcdiv_(grad, avg, value=-self.lr)
 
 
 def collect_together(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndarray, probs_hi: np.ndarray,
@@ -219,29 +314,32 @@ def collect_together(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndar
     return np.ascontiguousarray(states), dirs.reshape(S, N, L), np.ascontiguousarray(actions.T).reshape(S, N, K)
 
 
-def distinct_pairs(rows: torch.Tensor, skill: np.ndarray, num_rows: int) -> tuple[torch.Tensor, torch.Tensor]:
+def distinct_pairs(rows: torch.Tensor, skill: np.ndarray, num_rows: int) -> tuple[torch.Tensor, list[int], torch.Tensor]:
     """Each seed's distinct rows among its skill walkers' steps, padded to a common length.
+
+    The rows are marked in a [S, num_rows] table (no sort): a row's index among its seed's
+    distinct rows is the number of marked rows up to it.
 
     Args:
         rows: [S, N, K] long rows ``s * |Omega| + delta`` (< ``num_rows``) of every step;
         skill: [S, N] bool, the walkers that ran skills.
     Returns:
-        (pairs [S, M]: seed i's distinct rows in increasing order, then padding (row 0), M a multiple
-        of :data:`CHUNK`; inverse [S, N, K]: the index in ``pairs[i]`` of every step, 0 on random-walk rows).
+        (pairs [S, M]: seed i's distinct rows in increasing order, then padding (row 0), M the largest
+        count (at least 1); counts [S]: each seed's number of distinct rows; inverse [S, N, K]: the
+        index in ``pairs[i]`` of every step, 0 on random-walk rows).
     """
     S = rows.shape[0]
     mask = torch.as_tensor(skill)[:, :, None].expand_as(rows)
-    seed_of = torch.arange(S)[:, None, None].expand_as(rows)[mask]
-    uniq, inv = torch.unique(rows[mask] + seed_of * num_rows, return_inverse=True)  # seed-major, sorted
-    uniq_seed = uniq // num_rows
-    counts = torch.bincount(uniq_seed, minlength=S)
-    first = torch.cumsum(counts, 0) - counts  # where each seed's rows start in uniq
-    inverse = torch.zeros_like(rows)
-    inverse[mask] = inv - first[seed_of]
-    M = max(CHUNK, -(-int(counts.max()) // CHUNK) * CHUNK)
-    pairs = torch.zeros((S, M), dtype=rows.dtype)
-    pairs[uniq_seed, torch.arange(len(uniq)) - first[uniq_seed]] = uniq % num_rows
-    return pairs, inverse
+    flat = rows + (torch.arange(S) * num_rows)[:, None, None]  # [S, N, K] rows of the seeds' tables end to end
+    seen = torch.zeros(S * num_rows, dtype=torch.bool)
+    seen[flat[mask]] = True
+    rank = torch.cumsum(seen.view(S, num_rows), 1).view(-1)  # marked rows of the seed up to each row, inclusive
+    counts = rank.view(S, num_rows)[:, -1].tolist()
+    inverse = torch.where(mask, rank[flat] - 1, 0)
+    uniq = seen.nonzero()[:, 0]
+    pairs = torch.zeros((S, max(1, *counts)), dtype=rows.dtype)
+    pairs[uniq // num_rows, rank[uniq] - 1] = uniq % num_rows
+    return pairs, counts, inverse
 
 
 def take(table: torch.Tensor, row: torch.Tensor, col: torch.Tensor | int | None = None) -> torch.Tensor:
@@ -301,6 +399,8 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
     # --- environment, priors, networks: one domain per seed (its prior, walkers, coverage and metrics)
     domains = [GridDomain(c, r) for c, r in zip(cfgs, rngs)]
     env, n = domains[0].env, domains[0].env.n_states
+    for dom in domains:  # one maze for every seed: its all-pairs distances (pairwise_rank) are computed once
+        dom.env = env
     c, L, N, D = cfg.skill_length, cfg.num_skills, cfg.num_walkers, cfg.num_directions
     K = c * L
     nets = [d.networks(g) for d, g in zip(domains, gens)]
@@ -309,8 +409,8 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
     pi_hi, v_hi = StackedMLP([a.pi_hi for a in agents]), StackedMLP([a.v_hi for a in agents])
     pi_low, v_low = StackedMLP([a.pi_low for a in agents]), StackedMLP([a.v_low for a in agents])
     heads = (pi_hi, v_hi, pi_low, v_low)
-    opt_phi = torch.optim.RMSprop(phi.parameters(), lr=cfg.lr, foreach=True)
-    opt_agent = torch.optim.RMSprop([p for h in heads for p in h.parameters()], lr=cfg.lr, foreach=True)
+    opt_phi = RMSprop(phi.parameters(), lr=cfg.lr)
+    opt_agent = RMSprop([p for h in heads for p in h.parameters()], lr=cfg.lr)
     omega = agents[0].omega  # [|Omega|, d], the same for every seed
     boredom_weight = cfg.boredom_weight * cfg.boredom_scale
     step_ix = torch.arange(K).remainder(c)  # [K] index of each step within its skill
@@ -331,10 +431,10 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
             is_rw[i] = rng.random(N) < cfg.p_rw
 
         # --- the policies at every input (as HierarchicalAgent.policy_tables): the collector samples from them
-        logits_hi, values_hi = pi_hi.table(), v_hi.table()  # [S, n, |Omega|], [S, n, L], with grad for A2C
-        with torch.no_grad():
-            probs_low = softmax(pi_low.table(omega).numpy()).reshape(S, n, D, 4)
-        probs_hi = softmax(logits_hi.detach().numpy())
+        hi_table = pi_hi.activations()  # ([S, n, H] twice, [S, n, |Omega|]): kept for the A2C step
+        low_table = pi_low.activations(omega)  # ([S, n * D, H] twice, [S, n * D, 4]): kept for the A2C step
+        probs_low = softmax(low_table[2].numpy()).reshape(S, n, D, 4)
+        probs_hi = softmax(hi_table[2].numpy())
         clock("tables")
 
         # --- collect (Algorithm 1, lines 4-14): S * N walkers in one time loop
@@ -365,25 +465,27 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
 
         # --- A2C with Monte-Carlo returns (Algorithm 1, line 15), masked means over the skill walkers
         # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
-        pairs, inverse = distinct_pairs(keys[:, :, :-1] * D + dirs.repeat_interleave(c, -1), ~is_rw, n * D)
+        pairs, counts, inverse = distinct_pairs(keys[:, :, :-1] * D + dirs.repeat_interleave(c, -1), ~is_rw, n * D)
         u_s, u_delta = pairs // D, omega[pairs % D]  # [S, M], [S, M, d]
-        logp_low_tab = torch.log_softmax(pi_low.rows(u_s, u_delta), -1)  # [S, M, 4]
+        # pi_low's outputs at the pairs are the table's the collector read (the same weights): only its backward runs
+        logp_low_tab = torch.log_softmax(pi_low.rows(u_s, u_delta, counts, (*low_table, pairs)), -1)  # [S, M, 4]
         ent_low_tab = -(logp_low_tab.exp() * logp_low_tab).sum(-1)  # [S, M]
         logp = take(logp_low_tab, inverse, actions)  # [S, N, K]
         g_low = mc_returns(r_low.reshape(S, N * L, c), 1.0).reshape(S, N, K)
-        v = take(v_low.rows(u_s, u_delta), inverse, step_ix)  # [S, N, K]: V_low(s_t, delta)[t]
+        v = take(v_low.rows(u_s, u_delta, counts), inverse, step_ix)  # [S, N, K]: V_low(s_t, delta)[t]
         m_low, count_low = skill[:, :, None].expand(-1, -1, K), num_skill * K
         pl_low = -masked_mean(logp * (g_low - v).detach(), m_low, count_low)
         vl_low = masked_mean((g_low - v) ** 2, m_low, count_low)
         ent_low = masked_mean(take(ent_low_tab[..., None], inverse, 0), m_low, count_low)
-        s_hi = keys[:, :, :-1:c]  # [S, N, L] where each skill started
-        logp_hi_tab = torch.log_softmax(logits_hi, -1)  # [S, n, |Omega|]
-        ent_hi_tab = -(logp_hi_tab.exp() * logp_hi_tab).sum(-1)  # [S, n]
-        v_h = take(values_hi, s_hi, skill_ix)  # [S, N, L]: V_hi(s_k)[k]
+        # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
+        starts, counts_hi, inverse_hi = distinct_pairs(keys[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
+        logp_hi_tab = torch.log_softmax(pi_hi.rows(starts, None, counts_hi, (*hi_table, starts)), -1)  # [S, M_hi, |Omega|]
+        ent_hi_tab = -(logp_hi_tab.exp() * logp_hi_tab).sum(-1)  # [S, M_hi]
+        v_h = take(v_hi.rows(starts, None, counts_hi), inverse_hi, skill_ix)  # [S, N, L]: V_hi(s_k)[k]
         m_hi, count_hi = skill[:, :, None].expand(-1, -1, L), num_skill * L
-        pl_hi = -masked_mean(take(logp_hi_tab, s_hi, dirs) * (r_hi - v_h).detach(), m_hi, count_hi)
+        pl_hi = -masked_mean(take(logp_hi_tab, inverse_hi, dirs) * (r_hi - v_h).detach(), m_hi, count_hi)
         vl_hi = masked_mean((r_hi - v_h) ** 2, m_hi, count_hi)
-        ent_hi = masked_mean(take(ent_hi_tab[..., None], s_hi, 0), m_hi, count_hi)
+        ent_hi = masked_mean(take(ent_hi_tab[..., None], inverse_hi, 0), m_hi, count_hi)
         loss_agent = (pl_low - cfg.entropy_low * ent_low + cfg.value_coef * vl_low
                       + pl_hi - cfg.entropy_hi * ent_hi + cfg.value_coef * vl_hi)  # [S]
         check_finite_seeds(loss_agent, "A2C", update, cfgs)

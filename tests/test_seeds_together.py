@@ -7,7 +7,7 @@ from erl_lite.domains import collect
 from erl_lite.envs.gridworld import GridWorld
 from erl_lite.erl import train
 from erl_lite.networks import MLP
-from erl_lite.seeds_together import CHUNK, RowLinear, StackedMLP, collect_together, distinct_pairs, train_seeds
+from erl_lite.seeds_together import StackedMLP, collect_together, distinct_pairs, train_seeds
 
 HISTORY_KEYS = {"update", "env_steps", "dynamics_rank", "reach", "coverage", "loss_rep",
                 "loss_boredom", "entropy_hi", "entropy_low", "wall_s"}  # as tests/test_erl.py
@@ -43,11 +43,14 @@ def test_stacked_mlp_is_each_seeds_mlp():
     stacked = StackedMLP(mlps)
     extra = torch.randn(5, 2, generator=torch.Generator().manual_seed(9))
     table = stacked.table(extra)  # [S, 7 * 5, 4]
-    states = torch.randint(0, 7, (3, CHUNK), generator=torch.Generator().manual_seed(1))
-    rows = stacked.rows(states, extra[states % 5])
+    rows = torch.randint(0, 35, (3, 64), generator=torch.Generator().manual_seed(1))  # rows s * 5 + e of the table
+    states = rows // 5
+    computed = stacked.rows(states, extra[rows % 5], [64] * 3)
+    read = stacked.rows(states, extra[rows % 5], [64] * 3, (*stacked.activations(extra), rows))
     for i, m in enumerate(mlps):
         torch.testing.assert_close(table[i], m.table(extra).reshape(35, 4))
-        torch.testing.assert_close(rows[i], m(states[i], extra[states[i] % 5]))
+        torch.testing.assert_close(computed[i], m(states[i], extra[rows[i] % 5]))
+        torch.testing.assert_close(read[i], m(states[i], extra[rows[i] % 5]))
     for m in mlps:  # unstack writes the (here changed) stacked weights back
         m.head.bias.data.zero_()
     stacked.unstack(mlps)
@@ -58,29 +61,41 @@ def test_stacked_mlp_is_each_seeds_mlp():
 def test_distinct_pairs_by_hand():
     rows = torch.tensor([[[5, 3, 5], [9, 9, 9]], [[7, 7, 2], [4, 6, 6]]])  # [S=2, N=2, K=3]
     skill = np.array([[True, False], [True, True]])  # seed 0's second walker ran mu
-    pairs, inverse = distinct_pairs(rows, skill, num_rows=10)
-    assert pairs.shape == (2, CHUNK)
-    assert pairs[0, :2].tolist() == [3, 5] and pairs[1, :4].tolist() == [2, 4, 6, 7]
-    assert not pairs[:, 4:].any() and not pairs[0, 2:].any()
+    pairs, counts, inverse = distinct_pairs(rows, skill, num_rows=10)
+    assert counts == [2, 4]
+    assert pairs.tolist() == [[3, 5, 0, 0], [2, 4, 6, 7]]  # seed 0 padded with row 0
     assert inverse.tolist() == [[[1, 0, 1], [0, 0, 0]], [[3, 3, 0], [1, 2, 2]]]
 
 
-def test_row_linear_gradients_do_not_depend_on_the_padding():
+@pytest.mark.parametrize("from_table", [False, True])
+def test_mlp_rows_gradients_do_not_depend_on_the_padding(from_table):
+    # the padding a seed gets is set by its batch-mates; 1000 rows, so that a product summed over all
+    # M rows would block its sum by M
+    n, E, S, m = 300, 8, 2, 1000
+    mlps = [MLP(n, 30, 128, extra=2, generator=torch.Generator().manual_seed(s)) for s in range(S)]
     g = torch.Generator().manual_seed(0)
-    x, dy = torch.randn(2, 1000, 128, generator=g), torch.randn(2, 1000, 8, generator=g)
-    w, b = torch.randn(2, 8, 128, generator=g), torch.randn(2, 8, generator=g)
-    grads = []
-    fit = -(-1000 // CHUNK) * CHUNK
-    for M in (fit, fit + 8 * CHUNK):  # the padding a seed gets depends on its batch-mates
-        xp = torch.cat([x, torch.zeros(2, M - 1000, 128)], 1).requires_grad_()
-        wp, bp = w.clone().requires_grad_(), b.clone().requires_grad_()
-        y = RowLinear.apply(xp, wp, bp)
-        y.backward(torch.cat([dy, torch.zeros(2, M - 1000, 8)], 1))
-        torch.testing.assert_close(y[:, :1000], torch.baddbmm(b[:, None], x, w.transpose(1, 2)))
-        grads.append((xp.grad[:, :1000], wp.grad, bp.grad))
-    for a, b_ in zip(*grads):
-        assert torch.equal(a, b_)
-    torch.testing.assert_close(grads[0][1], dy.transpose(1, 2) @ x, rtol=1e-4, atol=1e-4)
+    extra = torch.randn(E, 2, generator=g)
+    rows = torch.randint(0, n * E, (S, m), generator=g)
+    d_out = torch.randn(S, m, 30, generator=g)
+    grads, outs = [], []
+    for pad in (0, 7, 300):
+        stacked = StackedMLP(mlps)
+        padded = torch.cat([rows, torch.zeros(S, pad, dtype=rows.dtype)], 1)
+        table = (*stacked.activations(extra), padded) if from_table else None
+        out = stacked.rows(padded // E, extra[padded % E], [m] * S, table)
+        out.backward(torch.cat([d_out, torch.zeros(S, pad, 30)], 1))
+        grads.append([p.grad for p in stacked.params()])
+        outs.append(out[:, :m].detach())
+    for other, out in zip(grads[1:], outs[1:]):
+        assert torch.equal(out, outs[0])
+        for a, b in zip(grads[0], other):
+            assert torch.equal(a, b)
+    for i, mlp in enumerate(mlps):  # and they are the gradients of each seed's own network
+        mlp(rows[i] // E, extra[rows[i] % E]).backward(d_out[i])
+        want = (mlp.first.weight.grad.T, mlp.first.bias.grad, mlp.second.weight.grad, mlp.second.bias.grad,
+                mlp.head.weight.grad, mlp.head.bias.grad)
+        for a, b in zip(grads[0], want):
+            torch.testing.assert_close(a[i], b, rtol=1e-4, atol=1e-4)
 
 
 def test_a_seed_trains_the_same_alone_and_with_other_seeds():
@@ -162,3 +177,22 @@ def test_the_cli_trains_seeds_together_into_one_directory_each(tmp_path, capsys)
         assert result["config"]["config"]["seed"] == s
     assert main(["train", "--env", "pointmaze", "--budget", "smoke", "--seeds", "0,1", "--out", str(tmp_path / "p")]) == 2
     assert "gridworld" in capsys.readouterr().err and not (tmp_path / "p").exists()
+
+
+def test_rmsprop_takes_torchs_steps_bit_for_bit():
+    from erl_lite.seeds_together import RMSprop
+
+    g = torch.Generator().manual_seed(0)
+    w0 = torch.randn(4, 50, 8, generator=g)
+    ours, theirs = torch.nn.Parameter(w0.clone()), torch.nn.Parameter(w0.clone())
+    opts = RMSprop([ours], lr=1e-3), torch.optim.RMSprop([theirs], lr=1e-3)
+    for step in range(20):
+        grad = torch.randn(4, 50, 8, generator=g) * 10.0 ** -(step % 8)
+        grad[:, : 10 + step] = 0.0  # rows outside the batch: no gradient, average 0 or decaying
+        grad[0, 40:] *= 1e-20  # averages below the clamp, down to zero
+        for p, opt in zip((ours, theirs), opts):
+            opt.zero_grad()
+            p.grad = grad.clone()
+            opt.step()
+        assert torch.equal(ours, theirs)
+        assert torch.equal(opts[0].state[ours]["square_avg"], opts[1].state[theirs]["square_avg"])
