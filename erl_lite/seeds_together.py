@@ -353,10 +353,10 @@ def take(table: torch.Tensor, row: torch.Tensor, col: torch.Tensor | int | None 
     """
     S, R, F = table.shape
     flat_row = row + (torch.arange(S) * R).view(S, *[1] * (row.dim() - 1))
-    if col is None:
-        return table.reshape(S * R, F)[flat_row]
+    if col is None:  # index_select: a few times faster than advanced indexing here
+        return table.reshape(S * R, F).index_select(0, flat_row.reshape(-1)).view(*row.shape, F)
     index = flat_row * F + col
-    return table.reshape(-1).gather(0, index.reshape(-1)).view(index.shape)
+    return table.reshape(-1).index_select(0, index.reshape(-1)).view(index.shape)
 
 
 def masked_mean(x: torch.Tensor, mask: torch.Tensor, count: torch.Tensor) -> torch.Tensor:
