@@ -89,59 +89,122 @@ def seed_sums(dy: torch.Tensor, x: torch.Tensor | None, counts: list[int]) -> tu
     return dw, db
 
 
+def rows_forward(params: tuple, states: torch.Tensor, extra: torch.Tensor | None,
+                 table: tuple | None = None) -> tuple[torch.Tensor, tuple]:
+    """:class:`StackedMLP` on each seed's rows ``states`` [S, M] (and ``extra`` [S, M, x]), without grad.
+
+    Without ``table`` the rows go through the network; with ``table = (a1, a2, out, rows)``
+    (:meth:`StackedMLP.activations` at the same weights, and [S, M] rows of it) they are read from it.
+    Returns ([S, M, out], what :func:`rows_backward` needs).
+    """
+    first_w, first_b, second_w, second_b, head_w, head_b = params
+    S, M = states.shape
+    n, H = first_w.shape[1] - (0 if extra is None else extra.shape[-1]), first_w.shape[-1]
+    flat = (states + (torch.arange(S) * first_w.shape[1])[:, None]).reshape(-1)  # rows of the flattened first_w
+    if table is not None:
+        t1, t2, t_out, rows = table
+        return take(t_out, rows), (params, flat, extra, (t1, t2, rows))
+    h = first_w.reshape(-1, H).index_select(0, flat).view(S, M, H)
+    if extra is not None:
+        h = h + torch.baddbmm(first_b[:, None, :], extra, first_w[:, n:])
+    else:
+        h = h + first_b[:, None, :]
+    a1 = torch.tanh(h)
+    a2 = torch.tanh(torch.baddbmm(second_b[:, None, :], a1, second_w.transpose(1, 2)))
+    return torch.baddbmm(head_b[:, None, :], a2, head_w.transpose(1, 2)), (params, flat, extra, (a1, a2))
+
+
+def rows_backward(saved: tuple, d_out: torch.Tensor, counts: list[int]) -> tuple[torch.Tensor, ...]:
+    """The gradients of the six stacked parameters from ``d_out`` [S, M, out] at the rows of :func:`rows_forward`.
+
+    The backward autograd would take through the forward, but every sum over rows is the seed's
+    own (:func:`seed_sums`): seed i's rows past ``counts[i]`` (padding, zero ``d_out``) add nothing.
+    """
+    (first_w, _, second_w, _, head_w, _), flat, extra, acts = saved
+    if len(acts) == 3:
+        t1, t2, rows = acts
+        a1, a2 = take(t1, rows), take(t2, rows)  # [S, M, H]
+    else:
+        a1, a2 = acts
+    S, R, H = first_w.shape
+    d_head_w, d_head_b = seed_sums(d_out, a2, counts)
+    d2 = torch.ops.aten.tanh_backward(torch.bmm(d_out, head_w), a2)
+    d_second_w, d_second_b = seed_sums(d2, a1, counts)
+    d1 = torch.ops.aten.tanh_backward(torch.bmm(d2, second_w), a1)
+    _, d_first_b = seed_sums(d1, None, counts)
+    d_first_w = d1.new_zeros((S * R, H)).index_add_(0, flat, d1.reshape(-1, H)).view(S, R, H)
+    if extra is not None:
+        x = extra.shape[-1]
+        for i, m in enumerate(counts):  # the extra inputs' rows of first_w: [x, H] per seed
+            torch.mm(extra[i, :m].T, d1[i, :m], out=d_first_w[i, R - x:])
+    return d_first_w, d_first_b, d_second_w, d_second_b, d_head_w, d_head_b
+
+
 class MLPRows(torch.autograd.Function):
     """:class:`StackedMLP` on each seed's own rows, padded, with gradients that do not depend on the padding.
 
     ``forward(first_w, first_b, second_w, second_b, head_w, head_b, states [S, M], extra [S, M, x] or None,
-    counts [S], table) -> [S, M, out]``. Seed i's rows are its first ``counts[i]``, then padding (any
-    state; its output gradient is zero). Without ``table`` the rows go through the network; with
-    ``table = (a1, a2, out, rows)`` (:meth:`StackedMLP.activations` at the same weights, and [S, M]
-    rows of it) they are read from it, and only the backward runs on the rows. The backward is the
-    one autograd takes through the forward, but every sum over rows is the seed's own
-    (:func:`seed_sums`).
+    counts [S], table) -> [S, M, out]``: :func:`rows_forward` and :func:`rows_backward` as an autograd
+    function. Seed i's rows are its first ``counts[i]``, then padding (any state; its output gradient is zero).
     """
 
     @staticmethod
     def forward(ctx, first_w, first_b, second_w, second_b, head_w, head_b, states, extra, counts, table):
-        S, M = states.shape
-        n, H = first_w.shape[1] - (0 if extra is None else extra.shape[-1]), first_w.shape[-1]
-        flat = (states + (torch.arange(S) * first_w.shape[1])[:, None]).reshape(-1)  # rows of the flattened first_w
-        if table is None:
-            h = first_w.reshape(-1, H).index_select(0, flat).view(S, M, H)
-            if extra is not None:
-                h = h + torch.baddbmm(first_b[:, None, :], extra, first_w[:, n:])
-            else:
-                h = h + first_b[:, None, :]
-            a1 = torch.tanh(h)
-            a2 = torch.tanh(torch.baddbmm(second_b[:, None, :], a1, second_w.transpose(1, 2)))
-            out = torch.baddbmm(head_b[:, None, :], a2, head_w.transpose(1, 2))
-            ctx.save_for_backward(second_w, head_w, flat, extra, a1, a2)
-        else:
-            t1, t2, t_out, rows = table
-            out = take(t_out, rows)
-            ctx.save_for_backward(second_w, head_w, flat, extra, t1, t2, rows)
-        ctx.table, ctx.counts, ctx.first_shape = table is not None, counts, first_w.shape
+        out, ctx.saved = rows_forward((first_w, first_b, second_w, second_b, head_w, head_b), states, extra, table)
+        ctx.counts = counts
         return out
 
     @staticmethod
     def backward(ctx, d_out):
-        if ctx.table:
-            second_w, head_w, flat, extra, t1, t2, rows = ctx.saved_tensors
-            a1, a2 = take(t1, rows), take(t2, rows)  # [S, M, H]
-        else:
-            second_w, head_w, flat, extra, a1, a2 = ctx.saved_tensors
-        counts, (S, R, H) = ctx.counts, ctx.first_shape
-        d_head_w, d_head_b = seed_sums(d_out, a2, counts)
-        d2 = torch.ops.aten.tanh_backward(torch.bmm(d_out, head_w), a2)
-        d_second_w, d_second_b = seed_sums(d2, a1, counts)
-        d1 = torch.ops.aten.tanh_backward(torch.bmm(d2, second_w), a1)
-        _, d_first_b = seed_sums(d1, None, counts)
-        d_first_w = d1.new_zeros((S * R, H)).index_add_(0, flat, d1.reshape(-1, H)).view(S, R, H)
-        if extra is not None:
-            x = extra.shape[-1]
-            for i, m in enumerate(counts):  # the extra inputs' rows of first_w: [x, H] per seed
-                torch.mm(extra[i, :m].T, d1[i, :m], out=d_first_w[i, R - x:])
-        return d_first_w, d_first_b, d_second_w, d_second_b, d_head_w, d_head_b, None, None, None, None
+        return (*rows_backward(ctx.saved, d_out, ctx.counts), None, None, None, None)
+
+
+def policy_terms(logits: torch.Tensor, index: torch.Tensor, actions: torch.Tensor, weight: torch.Tensor,
+                 advantage: torch.Tensor, entropy_coef: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """A2C's policy and entropy terms on X decisions per seed, and their gradient, by hand (no autograd).
+
+    ``-sum_x w_x log pi(a_x | row_x) A_x - entropy_coef * sum_x w_x H(pi(. | row_x))``, the
+    rows' logits [S, M, A] computed once per distinct input. The gradient by the logits is
+    ``g - p sum_a g`` for ``g`` the summed ``-w A`` of each (row, action), plus
+    ``entropy_coef W p (log p + H)`` for ``W`` the summed ``w`` of each row (dH/dz = -p (log p + H)).
+
+    Args:
+        logits: [S, M, A]; index: [S, X] long rows of the decisions; actions: [S, X] long;
+        weight: [S, X] (mask / count: a masked mean); advantage: [S, X], no grad.
+    Returns:
+        (policy term [S], mean entropy [S], d loss / d logits [S, M, A]).
+    """
+    S, M, A = logits.shape
+    logp = torch.log_softmax(logits, -1)
+    p = logp.exp()
+    entropy = -(p * logp).sum(-1)  # [S, M]
+    rows = (index + (torch.arange(S) * M)[:, None]).reshape(-1)  # [S * X] rows of the flattened table
+    entries = rows * A + actions.reshape(-1)
+    wa = (weight * advantage).reshape(-1)
+    policy = -(logp.reshape(-1).index_select(0, entries) * wa).view(S, -1).sum(1)
+    ent = (entropy.reshape(-1).index_select(0, rows) * weight.reshape(-1)).view(S, -1).sum(1)
+    g = logp.new_zeros(S * M * A).index_add_(0, entries, -wa).view(S, M, A)
+    w_row = logp.new_zeros(S * M).index_add_(0, rows, weight.reshape(-1)).view(S, M, 1)
+    d = g - p * g.sum(-1, keepdim=True) + entropy_coef * w_row * p * (logp + entropy[..., None])
+    return policy, ent, d
+
+
+def value_terms(values: torch.Tensor, index: torch.Tensor, col: torch.Tensor, weight: torch.Tensor,
+                target: torch.Tensor, value_coef: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """A2C's baseline term ``sum_x w_x (G_x - V(row_x)[col_x])^2`` on X decisions per seed, and its gradient by hand.
+
+    Args:
+        values: [S, M, C] V at each distinct row; index, col: [S, X] long; weight, target: [S, X].
+    Returns:
+        (V at the decisions [S, X], the term [S], value_coef * d term / d values [S, M, C]).
+    """
+    S, M, C = values.shape
+    entries = ((index + (torch.arange(S) * M)[:, None]) * C + col).reshape(-1)
+    v = values.reshape(-1).index_select(0, entries).view(S, -1)
+    err = target - v
+    term = (weight * err * err).sum(1)
+    d = values.new_zeros(S * M * C).index_add_(0, entries, (-2.0 * value_coef * weight * err).reshape(-1))
+    return v, term, d.view(S, M, C)
 
 
 class StackedMLP(nn.Module):
@@ -463,39 +526,47 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
 
         clock("rewards")
 
-        # --- A2C with Monte-Carlo returns (Algorithm 1, line 15), masked means over the skill walkers
-        # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
-        pairs, counts, inverse = distinct_pairs(keys[:, :, :-1] * D + dirs.repeat_interleave(c, -1), ~is_rw, n * D)
-        u_s, u_delta = pairs // D, omega[pairs % D]  # [S, M], [S, M, d]
-        # pi_low's outputs at the pairs are the table's the collector read (the same weights): only its backward runs
-        logp_low_tab = torch.log_softmax(pi_low.rows(u_s, u_delta, counts, (*low_table, pairs)), -1)  # [S, M, 4]
-        ent_low_tab = -(logp_low_tab.exp() * logp_low_tab).sum(-1)  # [S, M]
-        logp = take(logp_low_tab, inverse, actions)  # [S, N, K]
-        g_low = mc_returns(r_low.reshape(S, N * L, c), 1.0).reshape(S, N, K)
-        v = take(v_low.rows(u_s, u_delta, counts), inverse, step_ix)  # [S, N, K]: V_low(s_t, delta)[t]
-        m_low, count_low = skill[:, :, None].expand(-1, -1, K), num_skill * K
-        pl_low = -masked_mean(logp * (g_low - v).detach(), m_low, count_low)
-        vl_low = masked_mean((g_low - v) ** 2, m_low, count_low)
-        ent_low = masked_mean(take(ent_low_tab[..., None], inverse, 0), m_low, count_low)
-        # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
-        starts, counts_hi, inverse_hi = distinct_pairs(keys[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
-        logp_hi_tab = torch.log_softmax(pi_hi.rows(starts, None, counts_hi, (*hi_table, starts)), -1)  # [S, M_hi, |Omega|]
-        ent_hi_tab = -(logp_hi_tab.exp() * logp_hi_tab).sum(-1)  # [S, M_hi]
-        v_h = take(v_hi.rows(starts, None, counts_hi), inverse_hi, skill_ix)  # [S, N, L]: V_hi(s_k)[k]
-        m_hi, count_hi = skill[:, :, None].expand(-1, -1, L), num_skill * L
-        pl_hi = -masked_mean(take(logp_hi_tab, inverse_hi, dirs) * (r_hi - v_h).detach(), m_hi, count_hi)
-        vl_hi = masked_mean((r_hi - v_h) ** 2, m_hi, count_hi)
-        ent_hi = masked_mean(take(ent_hi_tab[..., None], inverse_hi, 0), m_hi, count_hi)
-        loss_agent = (pl_low - cfg.entropy_low * ent_low + cfg.value_coef * vl_low
-                      + pl_hi - cfg.entropy_hi * ent_hi + cfg.value_coef * vl_hi)  # [S]
+        # --- A2C with Monte-Carlo returns (Algorithm 1, line 15): masked means over the skill walkers, their
+        # gradients by hand (policy_terms, value_terms) and taken through each network by rows_backward
+        with torch.no_grad():
+            # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
+            pairs, counts, inverse = distinct_pairs(keys[:, :, :-1] * D + dirs.repeat_interleave(c, -1), ~is_rw, n * D)
+            u_s, u_delta = pairs // D, omega[pairs % D]  # [S, M], [S, M, d]
+            # pi_low's outputs at the pairs are the table's the collector read (the same weights)
+            logits_low, saved_pi_low = rows_forward(pi_low.params(), u_s, u_delta, (*low_table, pairs))  # [S, M, 4]
+            values_low, saved_v_low = rows_forward(v_low.params(), u_s, u_delta)  # [S, M, c]
+            g_low = mc_returns(r_low.reshape(S, N * L, c), 1.0).reshape(S, N * K)
+            w_low = (skill / (num_skill * K).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, K).reshape(S, N * K)
+            at_low = inverse.reshape(S, N * K)
+            v, vl_low, d_values_low = value_terms(values_low, at_low, step_ix.repeat(N).expand(S, -1), w_low, g_low,
+                                                  cfg.value_coef)  # V_low(s_t, delta)[t]
+            pl_low, ent_low, d_logits_low = policy_terms(logits_low, at_low, actions.reshape(S, N * K), w_low,
+                                                         g_low - v, cfg.entropy_low)
+            # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
+            starts, counts_hi, inverse_hi = distinct_pairs(keys[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
+            logits_hi, saved_pi_hi = rows_forward(pi_hi.params(), starts, None, (*hi_table, starts))
+            values_hi, saved_v_hi = rows_forward(v_hi.params(), starts, None)  # [S, M_hi, L]
+            w_hi = (skill / (num_skill * L).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, L).reshape(S, N * L)
+            at_hi, g_hi = inverse_hi.reshape(S, N * L), r_hi.reshape(S, N * L)
+            v_h, vl_hi, d_values_hi = value_terms(values_hi, at_hi, skill_ix.repeat(N).expand(S, -1), w_hi, g_hi,
+                                                  cfg.value_coef)  # V_hi(s_k)[k]
+            pl_hi, ent_hi, d_logits_hi = policy_terms(logits_hi, at_hi, dirs.reshape(S, N * L), w_hi, g_hi - v_h,
+                                                      cfg.entropy_hi)
+            loss_agent = (pl_low - cfg.entropy_low * ent_low + cfg.value_coef * vl_low
+                          + pl_hi - cfg.entropy_hi * ent_hi + cfg.value_coef * vl_hi)  # [S]
         check_finite_seeds(loss_agent, "A2C", update, cfgs)
         no_skills = [i for i in range(S) if num_skill[i] == 0]  # erl.train takes no A2C step for these
         kept = [[(p, p.detach()[i].clone(), {k: t[i].clone() for k, t in opt_agent.state[p].items()
                                             if torch.is_tensor(t) and t.dim()}) for p in opt_agent.state]
                 for i in no_skills]
         clock("a2c loss")
-        opt_agent.zero_grad(set_to_none=True)
-        loss_agent.sum().backward()  # seed i's weights get the gradient of seed i's loss only
+        with torch.no_grad():  # seed i's weights get the gradient of seed i's loss only
+            for net, saved, grad, rows_of in ((pi_low, saved_pi_low, d_logits_low, counts),
+                                              (v_low, saved_v_low, d_values_low, counts),
+                                              (pi_hi, saved_pi_hi, d_logits_hi, counts_hi),
+                                              (v_hi, saved_v_hi, d_values_hi, counts_hi)):
+                for param, g in zip(net.params(), rows_backward(saved, grad, rows_of)):
+                    param.grad = g
         clock("a2c backward")
         opt_agent.step()
         restore(kept, no_skills, opt_agent)

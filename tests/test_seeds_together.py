@@ -196,3 +196,31 @@ def test_rmsprop_takes_torchs_steps_bit_for_bit():
             opt.step()
         assert torch.equal(ours, theirs)
         assert torch.equal(opts[0].state[ours]["square_avg"], opts[1].state[theirs]["square_avg"])
+
+
+def test_a2c_terms_by_hand_are_autograds():
+    from erl_lite.seeds_together import policy_terms, value_terms
+
+    g = torch.Generator().manual_seed(0)
+    S, M, A, X = 2, 5, 4, 30
+    logits = torch.randn(S, M, A, generator=g, requires_grad=True)
+    values = torch.randn(S, M, 3, generator=g, requires_grad=True)
+    index, actions = torch.randint(0, M, (S, X), generator=g), torch.randint(0, A, (S, X), generator=g)
+    col = torch.randint(0, 3, (S, X), generator=g)
+    weight = (torch.rand(S, X, generator=g) < 0.7).float() / 20  # a mask over a count
+    target, advantage = torch.randn(S, X, generator=g), torch.randn(S, X, generator=g)
+    policy, ent, d_logits = policy_terms(logits.detach(), index, actions, weight, advantage, 0.3)
+    v, term, d_values = value_terms(values.detach(), index, col, weight, target, 0.5)
+    logp = torch.log_softmax(logits, -1)
+    entropy = -(logp.exp() * logp).sum(-1)
+    want_policy = -(weight * logp[torch.arange(S)[:, None], index, actions] * advantage).sum(1)
+    want_ent = (weight * entropy[torch.arange(S)[:, None], index]).sum(1)
+    want_v = values[torch.arange(S)[:, None], index, col]
+    want_term = (weight * (target - want_v) ** 2).sum(1)
+    (want_policy - 0.3 * want_ent + 0.5 * want_term).sum().backward()
+    torch.testing.assert_close(policy, want_policy.detach())
+    torch.testing.assert_close(ent, want_ent.detach())
+    torch.testing.assert_close(v, want_v.detach())
+    torch.testing.assert_close(term, want_term.detach())
+    torch.testing.assert_close(d_logits, logits.grad)
+    torch.testing.assert_close(d_values, values.grad)
