@@ -264,12 +264,27 @@ class StackedMLP(nn.Module):
     def activations(self, extra: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """:meth:`table` without grad, with both hidden layers' outputs, for :meth:`rows` to read from.
 
+        The three tables are written into the same buffers at every call (the next call
+        overwrites them): fresh multi-megabyte tensors each update cost their page faults again.
+
         Returns:
             (a1 [S, R, H], a2 [S, R, H], out [S, R, out]), R = n_states (* E) rows as :meth:`table`'s.
         """
-        a1 = self.first_layer(extra).tanh_()
-        a2 = torch.baddbmm(self.second_b[:, None, :], a1, self.second_w.transpose(1, 2)).tanh_()
-        return a1, a2, torch.baddbmm(self.head_b[:, None, :], a2, self.head_w.transpose(1, 2))
+        n, (S, _, H) = self.n_states, self.first_w.shape
+        R = n * (len(extra) if self.extra else 1)
+        if getattr(self, "_tables", None) is None or self._tables[0].shape[1] != R:
+            self._tables = (torch.empty(S, R, H), torch.empty(S, R, H), torch.empty(S, R, self.head_w.shape[1]))
+        a1, a2, out = self._tables
+        h = self.first_w[:, :n] + self.first_b[:, None, :]  # [S, n, H]
+        if self.extra:
+            e = torch.matmul(extra, self.first_w[:, n:])  # [S, E, H]
+            torch.add(h[:, :, None, :], e[:, None], out=a1.view(S, n, len(extra), H))
+        else:
+            a1.copy_(h)
+        a1.tanh_()
+        torch.baddbmm(self.second_b[:, None, :], a1, self.second_w.transpose(1, 2), out=a2).tanh_()
+        torch.baddbmm(self.head_b[:, None, :], a2, self.head_w.transpose(1, 2), out=out)
+        return a1, a2, out
 
     def rows(self, states: torch.Tensor, extra: torch.Tensor | None, counts: list[int],
              table: tuple | None = None) -> torch.Tensor:
