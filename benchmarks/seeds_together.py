@@ -1,14 +1,15 @@
 """Per-seed cost of an ERL update with S seeds trained together, against the single-seed trainer.
 
-    python benchmarks/seeds_together.py [--env umaze] [--updates 200] [--seeds 1,3,5] [--rounds 3]
+    python benchmarks/seeds_together.py [--env umaze] [--updates 200] [--seeds 1,3,5] [--rounds 3] [--out FILE.json]
 
 Times ``erl_lite.erl.train`` on one seed and ``erl_lite.seeds_together.train_seeds`` on S
 seeds (the book budget's config, ``num_updates`` = ``--updates``), in the same process,
-interleaved over ``--rounds`` rounds (the machine's speed drifts; each ratio compares the
-medians of the same rounds), and prints milliseconds per update per seed and the ratio
+interleaved over ``--rounds`` rounds after an untimed warm-up (the machine's speed drifts;
+each ratio compares the medians of the same rounds), and prints milliseconds per update per seed and the ratio
 batched / single (the target of issue 14: <= 0.5 at 3 seeds). Wall time of the whole
 ``train`` call, set-up and final metrics included, the same for both. Then the phases of
-one batched update (``timings``), all seeds together.
+one batched update (``timings``), all seeds together. ``--out`` also writes these numbers, with
+the machine, its load average and the date, to a JSON file (``results/scaling/seeds_together.json``).
 
     python benchmarks/seeds_together.py --compare [--env umaze] [--seeds 0,1,2]
 
@@ -19,6 +20,9 @@ rank >= 0.9, reach >= 95% of the furthest BFS distance), with both trainers' wal
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
 import time
 
 import numpy as np
@@ -68,6 +72,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
     parser.add_argument("--compare", action="store_true", help="both trainers at the book budget, per seed")
+    parser.add_argument("--out", default=None, help="also write the timings to this JSON file")
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.compare:
@@ -79,6 +84,9 @@ def main() -> None:
     ms = {"single": []} | {S: [] for S in sizes}
     cpu = {"single": []} | {S: [] for S in sizes}
     phases = {S: {} for S in sizes}
+    warm = replace(cfg, num_updates=5, log_every=5)  # the process's first calls pay its one-time costs: not timed
+    train(warm, progress=False)
+    train_seeds([replace(warm, seed=i) for i in range(max(sizes))], progress=False)
     for r in range(args.rounds):
         t0, c0 = time.perf_counter(), time.process_time()
         train(replace(cfg, seed=r), progress=False)
@@ -97,10 +105,29 @@ def main() -> None:
         per, per_cpu = float(np.median(ms[S])), float(np.median(cpu[S]))
         print(f"  {S} seeds together (train_seeds): {per:7.2f} ms per update per seed (CPU {per_cpu:.2f})  -> "
               f"ratio {per / single:.2f} of the single-seed update (CPU {per_cpu / single_cpu:.2f})")
+    total = args.rounds * args.updates
     for S in sizes:
-        total = args.rounds * args.updates
         print(f"  phases at S={S}, all seeds together: " +
               ", ".join(f"{k} {1000 * v / total:.2f}" for k, v in phases[S].items()) + " ms per update")
+    if args.out:
+        rows = [dict(seeds=S, ms_per_update_per_seed=float(np.median(ms[S])),
+                     cpu_ms_per_update_per_seed=float(np.median(cpu[S])),
+                     ratio=float(np.median(ms[S])) / single, cpu_ratio=float(np.median(cpu[S])) / single_cpu,
+                     rounds_ms=ms[S], phases_ms_per_update={k: 1000 * v / total for k, v in phases[S].items()})
+                for S in sizes]
+        meta = dict(machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+                            f"torch {torch.__version__}, 1 torch thread",
+                    load_average=list(os.getloadavg()), date=time.strftime("%Y-%m-%d %H:%M %Z"),
+                    command="python benchmarks/seeds_together.py " + " ".join(
+                        f"--{k} {v}" for k, v in (("env", args.env), ("updates", args.updates),
+                                                  ("seeds", args.seeds), ("rounds", args.rounds))),
+                    config=dict(env=args.env, num_updates=args.updates, num_walkers=cfg.num_walkers,
+                                horizon=cfg.horizon, hidden=cfg.hidden, overrides=args.set),
+                    single=dict(ms_per_update=single, cpu_ms_per_update=single_cpu, rounds_ms=ms["single"]),
+                    together=rows, target="issue 14: per seed, 3 seeds together <= 0.5 of a single-seed update")
+        with open(args.out, "w") as f:
+            json.dump(meta, f, indent=1)
+        print(f"  written to {args.out}")
 
 
 if __name__ == "__main__":
