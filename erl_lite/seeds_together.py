@@ -392,32 +392,32 @@ def collect_together(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndar
     return np.ascontiguousarray(states), dirs.reshape(S, N, L), np.ascontiguousarray(actions.T).reshape(S, N, K)
 
 
-def distinct_pairs(rows: torch.Tensor, skill: np.ndarray, num_rows: int) -> tuple[torch.Tensor, list[int], torch.Tensor]:
+def distinct_pairs(rows: np.ndarray, skill: np.ndarray, num_rows: int) -> tuple[torch.Tensor, list[int], torch.Tensor]:
     """Each seed's distinct rows among its skill walkers' steps, padded to a common length.
 
     The rows are marked in a [S, num_rows] table (no sort): a row's index among its seed's
-    distinct rows is the number of marked rows up to it.
+    distinct rows is the number of marked rows up to it. In numpy: these are small integer arrays.
 
     Args:
-        rows: [S, N, K] long rows ``s * |Omega| + delta`` (< ``num_rows``) of every step;
+        rows: [S, N, K] int rows ``s * |Omega| + delta`` (< ``num_rows``) of every step;
         skill: [S, N] bool, the walkers that ran skills.
     Returns:
-        (pairs [S, M]: seed i's distinct rows in increasing order, then padding (row 0), M the largest
-        count (at least 1); counts [S]: each seed's number of distinct rows; inverse [S, N, K]: the
-        index in ``pairs[i]`` of every step, 0 on random-walk rows).
+        (pairs [S, M] long: seed i's distinct rows in increasing order, then padding (row 0), M the
+        largest count (at least 1); counts [S]: each seed's number of distinct rows; inverse [S, N, K]
+        long: the index in ``pairs[i]`` of every step, 0 on random-walk rows).
     """
+    rows, skill = np.asarray(rows), np.asarray(skill)
     S = rows.shape[0]
-    mask = torch.as_tensor(skill)[:, :, None].expand_as(rows)
-    flat = rows + (torch.arange(S) * num_rows)[:, None, None]  # [S, N, K] rows of the seeds' tables end to end
-    seen = torch.zeros(S * num_rows, dtype=torch.bool)
-    seen[flat[mask]] = True
-    rank = torch.cumsum(seen.view(S, num_rows), 1).view(-1)  # marked rows of the seed up to each row, inclusive
-    counts = rank.view(S, num_rows)[:, -1].tolist()
-    inverse = torch.where(mask, rank[flat] - 1, 0)
-    uniq = seen.nonzero()[:, 0]
-    pairs = torch.zeros((S, max(1, *counts)), dtype=rows.dtype)
+    flat = rows + (np.arange(S) * num_rows)[:, None, None]  # [S, N, K] rows of the seeds' tables end to end
+    seen = np.zeros(S * num_rows, dtype=bool)
+    seen[flat[skill]] = True
+    rank = np.cumsum(seen.reshape(S, num_rows), 1).reshape(-1)  # marked rows of the seed up to each row, inclusive
+    counts = rank.reshape(S, num_rows)[:, -1].tolist()
+    inverse = np.where(skill[:, :, None], rank[flat] - 1, 0)
+    uniq = np.flatnonzero(seen)
+    pairs = np.zeros((S, max(1, *counts)), dtype=np.int64)
     pairs[uniq // num_rows, rank[uniq] - 1] = uniq % num_rows
-    return pairs, counts, inverse
+    return torch.from_numpy(pairs), counts, torch.from_numpy(inverse)
 
 
 def take(table: torch.Tensor, row: torch.Tensor, col: torch.Tensor | int | None = None) -> torch.Tensor:
@@ -532,7 +532,7 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
         phi_k = take(phi_tab, keys)  # [S, N, K+1, d] along every walk, with grad
         steps = phi_k[:, :, 1:] - phi_k[:, :, :-1]  # [S, N, K, d]: phi(s_tp1) - phi(s_t)
         step, phi_kd = steps.detach(), phi_k.detach()
-        delta = omega[dirs.repeat_interleave(c, -1)]  # [S, N, K, d]
+        delta = omega.index_select(0, dirs.repeat_interleave(c, -1).view(-1)).view(S, N, K, -1)  # [S, N, K, d]
         norm = safe_norm(step) * safe_norm(delta)
         dot = (delta * step).sum(-1)
         r_low = torch.where(norm > 0, dot / torch.where(norm > 0, norm, torch.ones_like(norm)),
@@ -545,8 +545,8 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
         # gradients by hand (policy_terms, value_terms) and taken through each network by rows_backward
         with torch.no_grad():
             # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
-            pairs, counts, inverse = distinct_pairs(keys[:, :, :-1] * D + dirs.repeat_interleave(c, -1), ~is_rw, n * D)
-            u_s, u_delta = pairs // D, omega[pairs % D]  # [S, M], [S, M, d]
+            pairs, counts, inverse = distinct_pairs(states[:, :, :-1] * D + dirs_np.repeat(c, -1), ~is_rw, n * D)
+            u_s, u_delta = pairs // D, omega.index_select(0, (pairs % D).view(-1)).view(*pairs.shape, -1)  # [S, M], [S, M, d]
             # pi_low's outputs at the pairs are the table's the collector read (the same weights)
             logits_low, saved_pi_low = rows_forward(pi_low.params(), u_s, u_delta, (*low_table, pairs))  # [S, M, 4]
             values_low, saved_v_low = rows_forward(v_low.params(), u_s, u_delta)  # [S, M, c]
@@ -558,7 +558,7 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
             pl_low, ent_low, d_logits_low = policy_terms(logits_low, at_low, actions.reshape(S, N * K), w_low,
                                                          g_low - v, cfg.entropy_low)
             # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
-            starts, counts_hi, inverse_hi = distinct_pairs(keys[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
+            starts, counts_hi, inverse_hi = distinct_pairs(states[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
             logits_hi, saved_pi_hi = rows_forward(pi_hi.params(), starts, None, (*hi_table, starts))
             values_hi, saved_v_hi = rows_forward(v_hi.params(), starts, None)  # [S, M_hi, L]
             w_hi = (skill / (num_skill * L).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, L).reshape(S, N * L)

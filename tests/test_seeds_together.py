@@ -61,7 +61,7 @@ def test_stacked_mlp_is_each_seeds_mlp():
 def test_distinct_pairs_by_hand():
     rows = torch.tensor([[[5, 3, 5], [9, 9, 9]], [[7, 7, 2], [4, 6, 6]]])  # [S=2, N=2, K=3]
     skill = np.array([[True, False], [True, True]])  # seed 0's second walker ran mu
-    pairs, counts, inverse = distinct_pairs(rows, skill, num_rows=10)
+    pairs, counts, inverse = distinct_pairs(rows.numpy(), skill, num_rows=10)
     assert counts == [2, 4]
     assert pairs.tolist() == [[3, 5, 0, 0], [2, 4, 6, 7]]  # seed 0 padded with row 0
     assert inverse.tolist() == [[[1, 0, 1], [0, 0, 0]], [[3, 3, 0], [1, 2, 2]]]
