@@ -16,13 +16,19 @@
 
 A seed's result does not depend on the seeds that share its batch: bit for bit
 (``tests/test_seeds_together.py``), because nothing a seed computes takes its shape or its
-order of summation from the others. The phi, pi_hi and V_hi networks run on their whole
-table (every state); pi_low and V_low on the seed's own distinct (state, direction) pairs
-of the batch (as :meth:`HierarchicalAgent.low_terms` does), padded at the end to the
-longest seed's count, and :class:`RowLinear` sums their weight gradients in chunks of
-:data:`CHUNK` rows so that padding adds exact zeros (a plain matrix product's sum over rows
-depends on their number); the losses are masked means over all N walkers of the seed (the
-random walkers masked out of the A2C and boredom terms, the skill walkers out of eq. (4)).
+order of summation from the others. The phi, pi_hi and pi_low networks run on their whole
+table (every state, and every (state, direction) pair for pi_low) once per update, without
+grad for the policies: the collector samples from those tables, and the A2C step reads
+pi_hi's and pi_low's outputs at the batch's inputs from them (:meth:`StackedMLP.activations`)
+instead of computing them again. V_hi and V_low run on the seed's own distinct inputs of the
+batch (the skill starts; the (state, direction) pairs, as :meth:`HierarchicalAgent.low_terms`
+does), padded at the end to the longest seed's count. The A2C losses are masked means over
+all N walkers of the seed (the random walkers masked out), their gradients written by hand
+(:func:`policy_terms`, :func:`value_terms`) and taken back through each network on the seed's
+distinct rows by :func:`rows_backward`, whose every sum over rows is one product of the
+seed's own size (:func:`seed_sums`: padding adds nothing, where a batched product over all
+rows would block its sum by their number). phi's step goes through autograd (eq. (4) masks
+the skill walkers out, the boredom term the random walkers).
 
 Against :func:`erl.train` the agreement is to float rounding, not bit for bit: the same
 sums run in another order (over the full table and all N walkers, where erl.train sums
@@ -32,20 +38,19 @@ gradient is rounding, which RMSprop's first steps scale up to ~1e-3 (the embeddi
 up to a translation); and once the rounding has grown enough that a uniform falls between
 the two runs' cumulative probabilities, a walker takes another step and the two runs become
 different samples of the same training (U-maze, book settings: seed 0 after 9 updates,
-seed 2 after 20, seed 1 not within 30). At the book budget (4000 updates, U-maze, seeds 0-2) both
+seed 1 after 31, seed 2 after 40). At the book budget (4000 updates, U-maze, seeds 0-2) both
 trainers end at dynamics rank 0.999 on every seed and meet chapter 6's Figure 3 targets
 (``benchmarks/seeds_together.py --compare``), but their embeddings differ as two seeds'
 would, so the book's stored runs stay on :func:`erl.train`.
 
-Cost (``benchmarks/seeds_together.py``, 2 shared cores, one run): per seed, an update with
-3 seeds together costs 0.83 of a single-seed update (0.85 in CPU time), with 5 seeds 0.83
-(0.83); the whole book-budget run of seeds 0-2 took 254 s against 260 s one seed at a time.
-Batching pays the per-operation overhead once per batch, not the arithmetic: the collector's
-pi_low table (every state x |Omega| rows through a 128-wide MLP), pi_low's and V_low's
-forward and backward on the batch's distinct pairs and the optimiser steps are per-seed
-floating-point work that erl.train does too (about half its update: with 8-wide networks
-instead of 128 its update costs 8.2 ms of CPU against 14-15), and with 3 seeds the A2C loss and its backward cost
-per seed what they cost alone.
+Cost (``benchmarks/seeds_together.py``, 2 shared cores, one run, ``results/scaling/seeds_together.json``):
+per seed, an update with 3 seeds together costs 0.66 of a single-seed update (CPU time 0.67);
+the whole book-budget run of seeds 0-2 took 154 s (every seed at dynamics rank 0.999, reach >= 99%).
+What is left is per-seed work that batching does not share: the matrix products (the
+collector's pi_low table, every state x |Omega| rows through a 128-wide MLP; V_low forward;
+the four policy networks' backward on the batch's rows; phi's table), tanh and its backward,
+and RMSprop's passes over every weight (each 0.30 of a single-seed update together, at 3
+seeds), then the collector's numpy loop and a few hundred small tensor operations.
 
 Gridworld configs (:class:`~erl_lite.config.ERLConfig`) only; the MuJoCo mazes step
 bodies through a physics engine and train one seed at a time.
