@@ -68,7 +68,6 @@ from .agent import mc_returns, softmax
 from .config import ERLConfig, identity, replace
 from .domains import Batch, GridDomain
 from .erl import PhaseClock, snapshot_points
-from .losses import safe_norm
 from .networks import MLP, one_torch_thread
 
 
@@ -447,6 +446,26 @@ def masked_mean(x: torch.Tensor, mask: torch.Tensor, count: torch.Tensor) -> tor
     return (x * mask).flatten(1).sum(1) / count.clamp(min=1)
 
 
+def dot_last(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``(a * b).sum(-1)`` over a small last axis (d), as d products added in order.
+
+    torch reduces a last axis of 2 several times slower than two strided products and an add.
+    Args:
+        a, b: [..., d]. Returns: [...].
+    """
+    out = a[..., 0] * b[..., 0]
+    for j in range(1, a.shape[-1]):
+        out = out + a[..., j] * b[..., j]
+    return out
+
+
+def safe_norm(x: torch.Tensor) -> torch.Tensor:
+    """:func:`erl_lite.losses.safe_norm` over the last axis, its squares summed by :func:`dot_last`. [..., d] -> [...]."""
+    sq = dot_last(x, x)
+    positive = sq > 0
+    return torch.where(positive, torch.sqrt(torch.where(positive, sq, torch.ones_like(sq))), torch.zeros_like(sq))
+
+
 def check_same_run(cfgs: list[ERLConfig]) -> None:
     """Raise a ValueError unless ``cfgs`` are gridworld configs that differ in ``seed`` only."""
     if not cfgs:
@@ -539,7 +558,7 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
         step, phi_kd = steps.detach(), phi_k.detach()
         delta = omega.index_select(0, dirs.repeat_interleave(c, -1).view(-1)).view(S, N, K, -1)  # [S, N, K, d]
         norm = safe_norm(step) * safe_norm(delta)
-        dot = (delta * step).sum(-1)
+        dot = dot_last(delta, step)
         r_low = torch.where(norm > 0, dot / torch.where(norm > 0, norm, torch.ones_like(norm)),
                             torch.zeros_like(norm))  # [S, N, K]
         r_hi = cfg.hi_reward_scale * safe_norm(phi_kd[:, :, -1] - phi_kd[:, :, 0])[:, :, None].expand(-1, -1, L)
@@ -594,7 +613,7 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
 
         # --- representation, eq. (6) on D_mu and D_s (Algorithm 1, line 16)
         # a skill trajectory's steps are c consecutive steps of its walk, (u, v) one step of a random walk
-        sq = (steps ** 2).sum(-1)  # [S, N, K] ||phi(s_tp1) - phi(s_t)||^2
+        sq = dot_last(steps, steps)  # [S, N, K] ||phi(s_tp1) - phi(s_t)||^2
         lengths = (safe_norm(steps) if cfg.boredom_norm == "l2" else sq).view(S, N, L, c).sum(-1)  # [S, N, L]
         loss_bored = masked_mean(lengths, skill[:, :, None].expand(-1, -1, L), num_skill * L)  # [S] eq. (5)
         rw = 1.0 - skill[:, :, None].expand(-1, -1, K)  # [S, N, K] random-walk pairs (u, v)
