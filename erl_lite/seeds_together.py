@@ -64,7 +64,7 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from .agent import mc_returns, softmax
+from .agent import mc_returns
 from .config import ERLConfig, identity, replace
 from .domains import Batch, GridDomain
 from .erl import PhaseClock, snapshot_points
@@ -348,6 +348,23 @@ class RMSprop:
             square_avg.mul_(self.alpha).addcmul_(grad, grad, value=1 - self.alpha)
             avg = square_avg.clamp_min(self.floor).sqrt_().add_(self.eps)
             p.addcdiv_(grad, avg, value=-self.lr)
+
+
+def softmax(logits: np.ndarray) -> np.ndarray:
+    """:func:`erl_lite.agent.softmax` (float64, the same values), its max over the last axis taken column by column.
+
+    numpy reduces a last axis of 4 or 8 several times slower than it takes the maximum of its columns.
+    Args:
+        logits: [..., A] float32. Returns: [..., A] float64 probabilities.
+    """
+    z = logits.astype(np.float64)
+    top = z[..., 0].copy()
+    for j in range(1, z.shape[-1]):
+        np.maximum(top, z[..., j], out=top)
+    z -= top[..., None]
+    np.exp(z, out=z)
+    z /= z.sum(-1, keepdims=True)
+    return z
 
 
 def collect_together(transitions: np.ndarray, starts: np.ndarray, is_rw: np.ndarray, probs_hi: np.ndarray,

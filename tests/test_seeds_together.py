@@ -224,3 +224,13 @@ def test_a2c_terms_by_hand_are_autograds():
     torch.testing.assert_close(term, want_term.detach())
     torch.testing.assert_close(d_logits, logits.grad)
     torch.testing.assert_close(d_values, values.grad)
+
+
+def test_softmax_is_the_agents_bit_for_bit():
+    from erl_lite.agent import softmax as agents
+    from erl_lite.seeds_together import softmax
+
+    rng = np.random.default_rng(0)
+    for shape in ((3, 40, 4), (2, 30, 8), (5, 1)):
+        logits = (rng.standard_normal(shape) * 5).astype(np.float32)
+        np.testing.assert_array_equal(softmax(logits), agents(logits))
