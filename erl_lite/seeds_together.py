@@ -43,14 +43,17 @@ trainers end at dynamics rank 0.999 on every seed and meet chapter 6's Figure 3 
 (``benchmarks/seeds_together.py --compare``), but their embeddings differ as two seeds'
 would, so the book's stored runs stay on :func:`erl.train`.
 
-Cost (``benchmarks/seeds_together.py``, 2 shared cores, one run, ``results/scaling/seeds_together.json``):
-per seed, an update with 3 seeds together costs 0.66 of a single-seed update (CPU time 0.67);
-the whole book-budget run of seeds 0-2 took 154 s (every seed at dynamics rank 0.999, reach >= 99%).
-What is left is per-seed work that batching does not share: the matrix products (the
-collector's pi_low table, every state x |Omega| rows through a 128-wide MLP; V_low forward;
-the four policy networks' backward on the batch's rows; phi's table), tanh and its backward,
-and RMSprop's passes over every weight (each 0.30 of a single-seed update together, at 3
-seeds), then the collector's numpy loop and a few hundred small tensor operations.
+Cost (``benchmarks/seeds_together.py --updates 200 --seeds 1,3 --rounds 3``, 2 cores shared with
+other jobs, one run, ``results/scaling/seeds_together.json``): per seed, an update with 3 seeds
+together costs 0.67 of a single-seed update (8.8 against 13.2 ms; CPU time 0.67), one seed alone
+0.89; the previous version of this module measured 0.88 at 3 seeds by the same script a minute
+before. The book-budget run of seeds 0-2 takes 154 s (every seed at dynamics rank 0.999, reach
+>= 99%). What is left is mostly per-seed work that batching cannot share: under the profiler,
+at 3 seeds, the matrix products (the collector's pi_low table, every state x |Omega| rows through
+a 128-wide MLP; V_low's forward; the four policy networks' backward on the batch's rows; phi's
+table), tanh and its backward, and RMSprop's passes over every weight take 6.9, 2.2 and 1.9 ms
+of a 25 ms update (together 0.3 of a single-seed update per seed); the rest is the collector's
+numpy loop (~2.3 ms) and a few hundred small tensor operations.
 
 Gridworld configs (:class:`~erl_lite.config.ERLConfig`) only; the MuJoCo mazes step
 bodies through a physics engine and train one seed at a time.
