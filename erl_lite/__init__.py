@@ -12,6 +12,10 @@ The public API, re-exported flat, is what a chapter needs::
 """
 __version__ = "0.1.0"
 
+from .threads import limit_blas
+
+limit_blas()  # one BLAS thread per process: runs go in parallel as processes (erl_lite.threads)
+
 from . import experiments, figures, metrics, records, scoreboard  # noqa: E402
 from .config import (BUDGETS, AlloConfig, ERLConfig, LapRepConfig, MujocoERLConfig, allo_preset,  # noqa: E402
                      deviations, deviations_table, erl_preset, get_budget, laprep_preset, parse_overrides,

@@ -1,0 +1,32 @@
+"""One BLAS thread per process, as one torch thread per run (:func:`erl_lite.networks.one_torch_thread`).
+
+The package runs its parallel work as processes, one run each (:func:`erl_lite.experiments.run_parallel`,
+Ray tasks), and a chapter's kernel works beside them. numpy's OpenBLAS starts a thread per core in each
+process; on a shared 2-core machine those threads oversubscribe the cores, and numpy's small dense
+linear algebra slows by an order of magnitude: the 486 x 486 eigendecomposition of a 4-rooms DCO
+estimate, 8 of them per seed, or the smoke Figure 8 gridworld run (``benchmarks/blas_threads.py``
+prints the ratios). :func:`limit_blas` caps numpy's BLAS at one thread in this process and, through
+``OPENBLAS_NUM_THREADS``, in the processes it starts; ``import erl_lite`` calls it. A user who has set
+``OPENBLAS_NUM_THREADS`` (or ``OMP_NUM_THREADS``) keeps what they set.
+"""
+from __future__ import annotations
+
+import os
+
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def limit_blas(threads: int = 1) -> bool:
+    """Cap numpy's BLAS at ``threads`` threads here and in child processes, unless the user chose.
+
+    Returns:
+        whether the cap was set (False when one of :data:`THREAD_VARIABLES` was already set).
+    """
+    if any(v in os.environ for v in THREAD_VARIABLES):
+        return False
+    import numpy  # noqa: F401  (threadpoolctl limits the libraries already loaded)
+    from threadpoolctl import threadpool_limits
+
+    os.environ["OPENBLAS_NUM_THREADS"] = str(threads)
+    threadpool_limits(threads, user_api="blas")
+    return True

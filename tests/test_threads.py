@@ -1,0 +1,26 @@
+"""erl_lite/threads.py: importing the package caps numpy's BLAS at one thread, unless the user chose."""
+import json
+import os
+import subprocess
+import sys
+
+PROBE = ("import json, os, erl_lite; from threadpoolctl import threadpool_info; "
+         "print(json.dumps([os.environ.get('OPENBLAS_NUM_THREADS'), "
+         "[i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas']]))")
+
+
+def probe(**env):
+    clean = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", PROBE], env={**clean, **env}, capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_import_sets_one_blas_thread_here_and_for_child_processes():
+    var, threads = probe()
+    assert var == "1" and threads and all(t == 1 for t in threads)
+
+
+def test_a_users_own_setting_is_kept():
+    var, threads = probe(OPENBLAS_NUM_THREADS="2")
+    assert var == "2" and all(t == 2 for t in threads)
