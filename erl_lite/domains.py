@@ -203,8 +203,8 @@ class MujocoDomain:
         from .envs import mujoco_maze
         self.cfg, self.mm = cfg, mujoco_maze
         if cfg.env == "antmaze":
-            from .envs.antmaze import AntMazeTask, BatchedAnts
-            task = AntMazeTask(healthy_z=(0.2, 1.0 if cfg.unhealthy == "ant-v5" else float("inf")))
+            from .envs.antmaze import BatchedAnts, ant_task
+            task = ant_task(cfg.unhealthy)
             self.walkers = BatchedAnts(cfg.num_walkers, task, threads, cfg.action_scale)
         else:
             from .envs.pointmaze import BatchedPoints, PointMazeTask

@@ -127,10 +127,9 @@ def laprep_mujoco_preset(budget: str | None = None, prior: str = "nonuniform", s
 def walker_task(env: str):
     """The task of ``env``'s walkers, as ERL's (:class:`erl_lite.domains.MujocoDomain` with MUJOCO_PRESETS)."""
     if env == "antmaze":
-        from .envs.antmaze import HEALTHY_Z, AntMazeTask
+        from .envs.antmaze import ant_task
 
-        top = float("inf") if C.MUJOCO_PRESETS["antmaze"]["unhealthy"] == "fallen" else HEALTHY_Z[1]
-        return AntMazeTask(healthy_z=(HEALTHY_Z[0], top))
+        return ant_task(C.MUJOCO_PRESETS["antmaze"]["unhealthy"])
     from .envs.pointmaze import PointMazeTask
     return PointMazeTask()
 

@@ -86,3 +86,12 @@ def test_laprep_walks_on_erls_ants_start_at_s0_with_half_the_torques():
     # the non-uniform prior carries the walkers on: a batch starts where the last ended, or at s0
     starts, ends = walks[3:, 0], walks[:3, -1]
     assert all(np.allclose(s, e) or np.allclose(s, FALLEN.s0_xy) for s, e in zip(starts, ends))
+
+
+def test_ant_task_names_the_healthy_range_of_the_config():
+    from erl_lite.envs.antmaze import HEALTHY_Z, AntMazeTask, ant_task
+
+    assert ant_task("ant-v5") == AntMazeTask() and ant_task("ant-v5").healthy_z == HEALTHY_Z
+    assert ant_task("fallen").healthy_z == (0.2, np.inf) and FALLEN == ant_task("fallen")
+    with pytest.raises(ValueError, match="unhealthy"):
+        ant_task("tired")

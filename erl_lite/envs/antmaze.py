@@ -56,6 +56,15 @@ class AntMazeTask(MazeTask):
         return ~finite | (z < self.healthy_z[0]) | (z > self.healthy_z[1]) | (ant_upright(qpos) < 0.0)
 
 
+def ant_task(unhealthy: str = "ant-v5") -> AntMazeTask:
+    """The AntMaze task with the healthy range that :class:`~erl_lite.config.MujocoERLConfig`'s
+    ``unhealthy`` names: ``ant-v5`` (Ant-v5's ``healthy_z``, a hop above 1 m counts) or ``fallen``
+    (only falls below 0.2 m and flips)."""
+    if unhealthy not in ("ant-v5", "fallen"):
+        raise ValueError(f"unhealthy must be ant-v5 or fallen, got {unhealthy!r}")
+    return AntMazeTask(healthy_z=HEALTHY_Z if unhealthy == "ant-v5" else (HEALTHY_Z[0], float("inf")))
+
+
 def make_gym_env(**kwargs):
     """gymnasium-robotics' ``AntMaze_UMaze-v5`` with contact forces off (27-dim observation)."""
     kwargs.setdefault("include_cfrc_ext_in_observation", False)
@@ -109,7 +118,6 @@ def random_action_resets(num_ants: int, num_steps: int, rng: np.random.Generator
     Args:
         action_scale, unhealthy: as :class:`~erl_lite.config.MujocoERLConfig` (``ant-v5`` or ``fallen``).
     """
-    task = AntMazeTask(healthy_z=HEALTHY_Z if unhealthy == "ant-v5" else (HEALTHY_Z[0], float("inf")))
-    ants = BatchedAnts(num_ants, task, action_scale=action_scale)
+    ants = BatchedAnts(num_ants, ant_task(unhealthy), action_scale=action_scale)
     random_walk(ants, num_steps, rng)
     return 1000.0 * ants.num_unhealthy / (num_ants * num_steps)

@@ -12,11 +12,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .antmaze import HEALTHY_Z, OBS_DIM, AntMazeTask, BatchedAnts
+from .antmaze import OBS_DIM, AntMazeTask, BatchedAnts, ant_task
 
 # only falls and flips end an ant's walk, not hops above Ant-v5's 1 m: the range of the stored AntMaze
 # representation's run (MujocoERLConfig.unhealthy = "fallen"), whose phi shapes the reward
-FALLEN = AntMazeTask(healthy_z=(HEALTHY_Z[0], float("inf")))
+FALLEN = ant_task("fallen")
 
 
 class AntMazeEnv(gym.Env):

@@ -237,11 +237,10 @@ class StackedPolicies(torch.nn.Module):
 def make_walkers(env: str, num: int, erl_result: dict | None):
     """The batched stepper of ``env`` for ``num`` walkers (the ERL run's task and action scale)."""
     if env == "antmaze":
-        from ..envs.antmaze import AntMazeTask, BatchedAnts
+        from ..envs.antmaze import BatchedAnts, ant_task
 
         cfg = erl_result["config"]["config"]
-        task = AntMazeTask(healthy_z=(0.2, 1.0 if cfg["unhealthy"] == "ant-v5" else float("inf")))
-        return BatchedAnts(num, task, 1, cfg["action_scale"])
+        return BatchedAnts(num, ant_task(cfg["unhealthy"]), 1, cfg["action_scale"])
     from ..envs.pointmaze import BatchedPoints
 
     return BatchedPoints(num)

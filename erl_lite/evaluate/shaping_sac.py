@@ -44,7 +44,6 @@ from .. import config as C
 from ..runs import RunStore, write_json
 from . import shaping
 
-ENV = "pointmaze"
 MAZES = ("pointmaze", "antmaze")
 # variant -> (where phi comes from, reward kind). Sources: erl, laprep, laprep-uniform (learned, frozen),
 # "position" (x, y in metres: the L2 reward), "geodesic" (the length of the shortest path to g inside the
@@ -427,12 +426,12 @@ def get_erl(seed: int, budget: str, store: RunStore | None = None, maze: str = "
             phi = {k: z[k] for k in z.files}
         return {"networks": {"phi": phi}}, _relative(path)
 
-    cfg = make_config("erl", ENV, seed=seed, budget=budget)
-    result = stored_run(f"{ENV}/erl-nonuniform-s{seed}")
+    cfg = make_config("erl", maze, seed=seed, budget=budget)
+    result = stored_run(f"{maze}/erl-nonuniform-s{seed}")
     if result is not None and "networks" in result and _matches(result, cfg):
-        return result, f"results/{ENV}/erl-nonuniform-s{seed}"
+        return result, f"results/{maze}/erl-nonuniform-s{seed}"
     store = RunStore() if store is None else store
-    return get_run("erl", ENV, seed=seed, budget=budget, progress=False, store=store), \
+    return get_run("erl", maze, seed=seed, budget=budget, progress=False, store=store), \
         f"run store: {store.path(cfg, 'erl').name}"
 
 
