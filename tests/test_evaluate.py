@@ -260,7 +260,7 @@ def test_figure_data_at_smoke_via_cli(smoke_figures, name):
         assert data["goal_cell"] == list(GOALS[maze]) and env.index[GOALS[maze]] == goal
         vstar = vstar_closed_form(env, goal, gamma)
         assert data["optimal_return"] == pytest.approx(np.delete(vstar, goal).mean())  # uniform non-goal starts
-        assert set(data["representations"]) == {"erl", "laprep", "laprep-d3", "laprep-uniform"}
+        assert set(data["representations"]) == {"erl", "laprep", "laprep-d3", "laprep-uniform", "allo"}
         for rep in data["representations"].values():
             assert len(rep["return"]) == len(rep["seeds"]) == len(rep["representation_ids"]) == 2
             for ret, final in zip(rep["return"], rep["final_return"]):

@@ -3,7 +3,10 @@
 Four representations are compared on each maze, as in the paper's Figure 4:
 ours (``erl``, learned under the non-uniform prior), Lap-rep under the same
 non-uniform prior with d = 2 (``laprep``) and d = 3 (``laprep-d3``), and Lap-rep
-under the uniform prior (``laprep-uniform``, the paper's dashed reference).
+under the uniform prior (``laprep-uniform``, the paper's dashed reference); and a
+fifth the paper could not have: ALLO (Gomez et al., 2024; :mod:`erl_lite.allo`)
+under the same non-uniform prior with d = 2 (``allo``: its two smallest non-constant
+eigenvector estimates, the constant output left out), the stronger Laplacian baseline.
 
 Every representation is standardised before an agent sees it (each feature
 to zero mean and unit variance over the states, every state weighted equally;
@@ -48,12 +51,14 @@ REPRESENTATIONS = {
     "laprep": dict(method="laprep", prior="nonuniform"),
     "laprep-d3": dict(method="laprep", prior="nonuniform", dim=3),
     "laprep-uniform": dict(method="laprep", prior="uniform"),
+    "allo": dict(method="allo", prior="nonuniform", dim=2),
 }
 LABELS = {
     "erl": r"ours (non-$\mu$, d=2)",
     "laprep": r"Lap-rep (non-$\mu$, d=2)",
     "laprep-d3": r"Lap-rep (non-$\mu$, d=3)",
     "laprep-uniform": r"Lap-rep ($\mu$, d=2)",
+    "allo": r"ALLO (non-$\mu$, d=2)",
 }
 ENVS = ("umaze", "tmaze", "fourrooms")
 CURVE_KEYS = ("episodes", "return", "success", "steps", "value_loss", "entropy", "values")

@@ -41,7 +41,7 @@ def curve_data(curves: dict) -> dict:
         }
     for env_name in data:
         data[env_name]["comparisons"] = [compare(curves, env_name, "erl", b)
-                                         for b in ("laprep", "laprep-d3", "laprep-uniform")
+                                         for b in ("laprep", "laprep-d3", "laprep-uniform", "allo")
                                          if (env_name, b) in curves and (env_name, "erl") in curves]
     return data
 
