@@ -206,6 +206,20 @@ def test_parallel_curves_come_back_in_the_order_asked_and_equal_serial_ones(tmp_
             np.testing.assert_array_equal(p["embedding"], s["embedding"])
 
 
+def test_curves_of_a_representation_of_ones_own(tmp_path):
+    store = RunStore(tmp_path)
+    mine = {"longer": dict(method="laprep", prior="nonuniform", num_updates=8)}
+    kwargs = dict(envs=("tmaze",), seeds=(0,), budget="smoke", progress=False, store=store)
+    own = protocol.get_curves("lfa", representations=mine, **kwargs)
+    named = protocol.get_curves("lfa", representations=("laprep",), **kwargs)
+    assert list(own) == [("tmaze", "longer")]
+    longer, book = own["tmaze", "longer"][0], named["tmaze", "laprep"][0]
+    assert longer["config"].representation != book["config"].representation
+    assert json.loads((store.root / longer["config"].representation / "config.json").read_text())[
+        "config"]["num_updates"] == 8
+    assert not np.array_equal(longer["embedding"], book["embedding"])
+
+
 def test_compare_verdicts():
     curves = {("m", "a"): [{"return": np.array([1.0, 1.0])}, {"return": np.array([0.9, 0.9])}],
               ("m", "b"): [{"return": np.array([0.2, 0.2])}, {"return": np.array([0.3, 0.3])}]}

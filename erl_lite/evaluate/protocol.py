@@ -132,6 +132,9 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
 
     Args:
         agent: ``lfa`` (Figure 4) or ``control`` (Figure 5).
+        representations: names of :data:`REPRESENTATIONS`, or a dict {name: spec arguments} of
+            representations of one's own (e.g. ``{"laprep-long": dict(method="laprep",
+            prior="nonuniform", num_updates=8000)}``).
         seeds: seeds of both the representation and the agent (default: the budget's, 2 at smoke, 5 otherwise).
         overrides: EvalConfig fields (e.g. ``num_batches=50``, ``start="s0"``).
     Returns:
@@ -143,8 +146,10 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     seeds = range(C.EVAL_BUDGET_SEEDS[budget]) if seeds is None else seeds
     if processes is None and budget == "smoke":
         processes = 1  # smoke runs take milliseconds; starting a process (importing torch) takes seconds
-    keys = [(e, r, s) for e in envs for r in representations for s in seeds]
-    specs = [spec(env=e, seed=s, budget=budget, **REPRESENTATIONS[r]) for e, r, s in keys]
+    reps = (dict(representations) if isinstance(representations, dict)
+            else {r: REPRESENTATIONS[r] for r in representations})
+    keys = [(e, r, s) for e in envs for r in reps for s in seeds]
+    specs = [spec(env=e, seed=s, budget=budget, **reps[r]) for e, r, s in keys]
     runs = get_runs(specs, processes=processes, progress=progress, store=store)
     items = []
     for (e, r, s), sp, run in zip(keys, specs, runs):
