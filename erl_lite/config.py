@@ -48,6 +48,13 @@ BUDGET_UPDATES_BY_MAZE = {
     "book": {"tmaze": 6000, "antmaze": 8, "pointmaze": 800},
     "paper": {"antmaze": 10000, "pointmaze": 10000},
 }
+# A maze of one's own (a layout file) trains at least LAYOUT_UPDATES_PER_STEP x its furthest BFS distance
+# from s0 at the book and paper budgets (erl_preset): on 1-wide snake corridors of 50 to 400 steps
+# (benchmarks/updates_to_rank.py, results/scaling, seeds 0 and 1) the dynamics rank reached 0.95 and
+# stayed there after 16 to 46 updates per step of distance, in 9 of 10 runs within 50 per step; the
+# tenth (300 steps, seed 0) ended at 0.66 after 15,000. BUDGET_UPDATES alone (4000) leaves a
+# 174-step corridor at rank 0.54.
+LAYOUT_UPDATES_PER_STEP = 50
 # Lap-rep's gradient updates per budget (laprep_preset): at the book budget it converges by ~1000
 # updates under the uniform prior (alignment 0.998 from 1000 to 4000), so 2000 suffice and the book's
 # 45 runs cost half.
@@ -320,6 +327,8 @@ def erl_preset(env: str = "umaze", budget: str | None = None, **overrides) -> ER
     budget = get_budget(budget)
     base = _paper_maze_preset(env)
     updates = BUDGET_UPDATES_BY_MAZE.get(budget, {}).get(env, BUDGET_UPDATES[budget])
+    if env not in MAZE_PRESETS and budget != "smoke":
+        updates = max(updates, LAYOUT_UPDATES_PER_STEP * _furthest(env))
     base.update(env=env, num_updates=updates, horizon=HORIZON_FACTOR * base["horizon"])
     if budget == "smoke":
         base.update(SMOKE_LOGGING)
@@ -469,7 +478,8 @@ DEPARTURES = {
 }
 SETTING_REASONS = {
     "num_updates": "training length of the budget (the paper: 700 epochs x 10 updates; BUDGET_UPDATES, "
-                   "BUDGET_UPDATES_BY_MAZE)",
+                   "BUDGET_UPDATES_BY_MAZE; a layout file: at least LAYOUT_UPDATES_PER_STEP x its furthest "
+                   "distance)",
     "num_snapshots": "snapshots saved for the figures (not a training setting)",
     "log_every": "logging interval (not a training setting)",
 }

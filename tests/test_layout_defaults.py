@@ -112,3 +112,16 @@ def test_a_tiny_run_trains_on_layout_defaults(text, tmp_path):
     cfg = C.replace(make_config("laprep", str(path), budget="smoke"), num_updates=2)
     result = train_laprep(cfg, progress=False)
     assert result["embedding"].shape == (n_states, cfg.dim) and np.isfinite(result["embedding"]).all()
+
+
+@pytest.mark.parametrize("steps", [1, 50, 174, 400])
+def test_a_layout_trains_for_longer_the_further_its_far_end(steps, tmp_path):
+    path = tmp_path / "corridor.txt"
+    path.write_text(corridor(steps + 1))
+    assert int(GridWorld.from_file(path).distances(GridWorld.from_file(path).start).max()) == steps
+    for budget in ("book", "paper"):
+        cfg = make_config("erl", str(path), budget=budget)
+        assert cfg.num_updates == max(C.BUDGET_UPDATES[budget], C.LAYOUT_UPDATES_PER_STEP * steps)
+    assert make_config("erl", str(path), budget="smoke").num_updates == C.BUDGET_UPDATES["smoke"]
+    # the paper's mazes keep their measured lengths, whatever their size
+    assert make_config("erl", "umaze", budget="book").num_updates == C.BUDGET_UPDATES["book"]
