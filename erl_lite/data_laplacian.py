@@ -1,4 +1,4 @@
-"""The Laplacian of a random-walk run's own data: the exact objective Lap-rep minimises, and how close a run is.
+"""The Laplacian of a random-walk run's own data: the loss Lap-rep's minibatches estimate, and how close a run is.
 
 Lap-rep (:mod:`erl_lite.laprep`) takes one Adam step per update on a minibatch
 estimate of the graph-drawing objective (:func:`erl_lite.losses.laplacian_loss`).
@@ -23,6 +23,14 @@ The exact objective (:func:`objective`), with ``W`` the symmetrised pair law,
 
     E[laplacian_loss] = tr(F^T L F) + beta ||F^T R F - I||_F^2
 
+Its minimum over the features F [n, d] (:func:`minimum`): with the generalised
+eigenpairs ``L v = lambda R v`` (R-orthonormal, ascending; lambda_0 = 0 the
+constant), F = [s_0 v_0, ..., s_{d-1} v_{d-1}] Q for any rotation Q, with
+``s_j^2 = 1 - lambda_j / (2 beta)``, and the value ``sum_{j<d} lambda_j - lambda_j^2 / (4 beta)``.
+A run's *excess* is ``(objective - minimum) / minimum``: 0 at convergence; mixing a
+fraction ``sin^2(theta)`` of the next eigenvector into the last one costs about
+``sin^2(theta) (lambda_d - lambda_{d-1}) / minimum`` of it.
+
 This is the objective of the data's stationary law, the limit of a large buffer.
 It is not what Lap-rep minimises. The orthonormality term is quadratic in the
 state frequencies of the buffer the minibatch comes from, so a finite buffer adds,
@@ -37,19 +45,11 @@ L-BFGS; its :meth:`~BufferObjective.span_excess` (the excess of the span of a ru
 features, which is what an agent that standardises them sees) measures how far a run
 is from convergence on its own data.
 
-Its minimum over the features F [n, d] (:func:`minimum`): with the generalised
-eigenpairs ``L v = lambda R v`` (R-orthonormal, ascending; lambda_0 = 0 the
-constant), F = [s_0 v_0, ..., s_{d-1} v_{d-1}] Q for any rotation Q, with
-``s_j^2 = 1 - lambda_j / (2 beta)``, and the value ``sum_{j<d} lambda_j - lambda_j^2 / (4 beta)``.
-A run's *excess* is ``(objective - minimum) / minimum``: 0 at convergence; mixing a
-fraction ``sin^2(theta)`` of the next eigenvector into the last one costs about
-``sin^2(theta) (lambda_d - lambda_{d-1}) / minimum`` of it.
-
     import erl_lite as erl
-    from erl_lite.data_laplacian import DataLaplacian
+    from erl_lite.data_laplacian import BufferObjective
     cfg = erl.laprep_preset("umaze", prior="nonuniform")
-    own = DataLaplacian.of(cfg, erl.GridWorld.from_name("umaze"))
-    own.excess(features)  # features [n_states, d]
+    own = BufferObjective(cfg, erl.GridWorld.from_name("umaze"))
+    own.span_excess(features)  # features [n_states, d]: 0 at the span of a minimiser
 """
 from __future__ import annotations
 
