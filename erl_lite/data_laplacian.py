@@ -58,21 +58,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .envs.gridworld import GridWorld
+from .laprep import lag_law
 from .metrics import random_walk_matrix
 
 # States whose share of the data is below this fraction of the largest are left out of the
 # generalised eigenproblem (their weight in the objective is nil; their features are untrained).
 RHO_FLOOR = 1e-12
-
-
-def lag_law(max_lag: int, discount: float) -> np.ndarray:
-    """p(k | max_lag) for k = 1..max_lag, the law of :func:`erl_lite.laprep.sample_lags`: [max_lag]."""
-    k = np.arange(1, max_lag + 1)
-    if discount == 0.0:
-        return (k == 1).astype(np.float64)
-    if discount == 1.0:
-        return np.full(max_lag, 1.0 / max_lag)
-    return (1 - discount) * discount ** (k - 1) / (1 - discount ** max_lag)
 
 
 def start_law(env: GridWorld, prior: str, p_reset: float, horizon: int) -> np.ndarray:

@@ -130,6 +130,16 @@ def sample_pairs(buffer: np.ndarray, batch_size: int, discount: float,
     return u, v, x, y
 
 
+def lag_law(max_lag: int, discount: float) -> np.ndarray:
+    """p(k | max_lag) for k = 1..max_lag, the law :func:`sample_lags` draws from: [max_lag]."""
+    k = np.arange(1, max_lag + 1)
+    if discount == 0.0:
+        return (k == 1).astype(np.float64)
+    if discount == 1.0:
+        return np.full(max_lag, 1.0 / max_lag)
+    return (1 - discount) * discount ** (k - 1) / (1 - discount ** max_lag)
+
+
 def lag_weights(horizon: int, discount: float) -> np.ndarray:
     """The law of the lag k of the pairs :func:`sample_pairs` draws from walks of ``horizon`` steps.
 
@@ -143,16 +153,9 @@ def lag_weights(horizon: int, discount: float) -> np.ndarray:
     """
     if horizon < 1:
         raise ValueError(f"horizon must be >= 1, got {horizon}")
-    k = np.arange(1, horizon + 1)
     w = np.zeros(horizon)
     for max_lag in range(1, horizon + 1):
-        if discount == 0.0:
-            p = (k == 1).astype(float)
-        elif discount == 1.0:
-            p = (k <= max_lag) / max_lag
-        else:
-            p = np.where(k <= max_lag, (1 - discount) * discount ** (k - 1) / (1 - discount ** max_lag), 0.0)
-        w += p / horizon
+        w[:max_lag] += lag_law(max_lag, discount) / horizon
     return w
 
 

@@ -5,8 +5,8 @@ import torch
 
 import erl_lite as erl
 from erl_lite.allo import lagged_eigenvalues
-from erl_lite.data_laplacian import BufferObjective, DataLaplacian, lag_law, pair_law, start_law
-from erl_lite.laprep import RandomWalkData, lag_weights, sample_lags
+from erl_lite.data_laplacian import BufferObjective, DataLaplacian, pair_law, start_law
+from erl_lite.laprep import RandomWalkData, lag_law, lag_weights, sample_lags
 from erl_lite.losses import laplacian_loss
 from erl_lite.metrics import laplacian_eigenvectors, random_walk_matrix
 
