@@ -54,6 +54,9 @@ CLAIMS: dict[str, Claim] = {
     "allo_eval": Claim("Figures 4, 5 against ALLO", "ours (non-uniform prior) beats ALLO in the same prior, as a "
                        "linear critic's features and for control (not a claim of the paper: does its claim against "
                        "Lap-rep survive the later baseline?)", "08_evaluation", "Evaluating the representation"),
+    "allo_shaping": Claim("Figure 7 against ALLO", "a reward from ours (non-uniform prior) guides the gridworld "
+                          "agent to the goal better than one from ALLO in the same prior (not a claim of the "
+                          "paper)", "10_reward_shaping", "Reward shaping"),
     "fig6_pointmaze": Claim("Figure 6 (PointMaze)", "the representation of a continuous U-maze captures the U "
                             "(not in the paper: the book's simpler body)", "09_continuous", "Continuous control"),
     "fig6_antmaze": Claim("Figure 6 (AntMaze)", "the representation learned by the ant captures the U",

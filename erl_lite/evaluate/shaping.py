@@ -71,15 +71,18 @@ VARIANTS = {
     "laprep-mix": ("laprep", "mix"),
     "laprep-uniform-dense": ("laprep-uniform", "dense"),
     "laprep-uniform-mix": ("laprep-uniform", "mix"),
+    "allo-dense": ("allo", "dense"),
+    "allo-mix": ("allo", "mix"),
     "l2": ("position", "dense"),
     "l2-mix": ("position", "mix"),
     "sparse": (None, "sparse"),
     "oracle": ("bfs", "dense"),
 }
-# Figure 7's variants: dense and mix for ours and both Lap-reps, L2 and sparse; and the oracle, the
-# reference of what this agent can do with a reward that knows the walls exactly.
+# Figure 7's variants: dense and mix for ours and both Lap-reps, L2 and sparse; ALLO's dense and mix
+# (non-uniform prior: the later Laplacian baseline, not in the paper); and the oracle, the reference of
+# what this agent can do with a reward that knows the walls exactly.
 FIGURE_VARIANTS = ("erl-dense", "erl-mix", "laprep-dense", "laprep-mix", "laprep-uniform-dense",
-                   "laprep-uniform-mix", "l2", "sparse", "oracle")
+                   "laprep-uniform-mix", "allo-dense", "allo-mix", "l2", "sparse", "oracle")
 LABELS = {
     "erl-dense": r"ours dense (non-$\mu$)",
     "erl-mix": r"ours mix (non-$\mu$)",
@@ -87,6 +90,8 @@ LABELS = {
     "laprep-mix": r"Lap-rep mix (non-$\mu$)",
     "laprep-uniform-dense": r"Lap-rep dense ($\mu$)",
     "laprep-uniform-mix": r"Lap-rep mix ($\mu$)",
+    "allo-dense": r"ALLO dense (non-$\mu$)",
+    "allo-mix": r"ALLO mix (non-$\mu$)",
     "l2": "L2 (position) dense",
     "l2-mix": "L2 (position) mix",
     "sparse": "sparse",
@@ -648,10 +653,16 @@ CLAIMS = (
     ("erl-dense", "laprep-uniform-dense", "Lap-rep fails even with the uniform prior"),
     ("erl-mix", "laprep-uniform-mix", "Lap-rep fails even with the uniform prior"),
 )
+# Our question, not the paper's claim: does ours guide the agent better than ALLO's reward (same prior)?
+ALLO_CLAIMS = (
+    ("erl-dense", "allo-dense", "ours dense above ALLO dense (not in the paper)"),
+    ("erl-mix", "allo-mix", "ours mix above ALLO mix (not in the paper)"),
+)
 
 
-def verdicts(results: dict, fraction: float = 0.1, key: str = "success") -> list[dict]:
-    """Every claim of :data:`CLAIMS` on every maze of ``results``, on the final success rate (each
+def verdicts(results: dict, fraction: float = 0.1, key: str = "success", claims=CLAIMS) -> list[dict]:
+    """Every claim of ``claims`` (:data:`CLAIMS`, or :data:`ALLO_CLAIMS`) on every maze of ``results``,
+    on the final success rate (each
     seed's mean over its last ``fraction`` of batches), or on another per-episode ``key`` where higher
     is better (``progress``: how far along the corridor the SAC agents got).
 
@@ -659,7 +670,7 @@ def verdicts(results: dict, fraction: float = 0.1, key: str = "success") -> list
     """
     rows = []
     for env in results:
-        for a, b, claim in CLAIMS:
+        for a, b, claim in claims:
             if a in results[env]["variants"] and b in results[env]["variants"]:
                 c = compare_variants(results, env, a, b, key, fraction)
                 rows.append(dict(c, claim=claim, holds=c["verdict"] == "above"))

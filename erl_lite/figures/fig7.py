@@ -26,7 +26,8 @@ from . import register, style
 
 # colour by where phi comes from, line style by reward kind (dense solid, mix dashed)
 SOURCE_COLORS = {"erl": style.COLORS["erl"], "laprep": style.COLORS["laprep"],
-                 "laprep-uniform": style.COLORS["laprep-uniform"], "position": "#8c564b", None: "black",
+                 "laprep-uniform": style.COLORS["laprep-uniform"], "allo": style.COLORS["allo"],
+                 "position": "#8c564b", None: "black",
                  "bfs": "#bcbd22"}
 KIND_LINESTYLES = {"dense": "-", "mix": "--", "sparse": ":"}
 PANELS = (("success", "success rate\n(fraction of episodes reaching $g$)"),

@@ -17,7 +17,7 @@ COLORS = {
     "laprep": "#d62728",
     "laprep-uniform": "#7f7f7f",
     "laprep-d3": "#ff9896",
-    "allo": "#8c564b",
+    "allo": "#17becf",
     "uniform": "#2ca02c",
     "nonuniform": "#ff7f0e",
     "random": "#9467bd",
