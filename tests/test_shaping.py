@@ -183,7 +183,7 @@ def test_figure7_at_smoke_reuses_the_evaluation_runs(tmp_path, monkeypatch):
     after = sorted(p.name for p in store.root.iterdir())
     assert [p for p in after if p not in before and not p.startswith("shaping-")] == []  # no new representation
     ids = {rid for _, _, rid in results["umaze"]["config"].representation_ids}
-    assert len(ids) == 6 and ids <= set(before)  # erl, laprep, laprep-uniform x 2 smoke seeds
+    assert len(ids) == 8 and ids <= set(before)  # erl, laprep, laprep-uniform, allo x 2 smoke seeds
     # the PointMaze column at a tiny size (tests/test_shaping_sac.py tests its runs; the chapter runs them all)
     from erl_lite.evaluate import shaping_sac
 
