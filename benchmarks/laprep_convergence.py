@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from pathlib import Path
 
 import numpy as np
 
 import erl_lite as erl
+from erl_lite.__main__ import machine
 from erl_lite.data_laplacian import BufferObjective
 from erl_lite.laprep import train
 from erl_lite.metrics import dynamics_rank
@@ -46,7 +46,7 @@ def measure(env_name: str, prior: str, dim: int, seed: int, updates: int) -> dic
             "span_excess": [own.span_excess(s) for s in snaps],
             "dynamics_rank": [dynamics_rank(s, env) for s in snaps],
             "alignment": [rows[int(u)]["alignment"] for u in run["snapshot_updates"]],
-            "minimum": minimum, "config": erl.config.to_dict(cfg), "machine": platform.node(),
+            "minimum": minimum, "config": erl.config.to_dict(cfg), "machine": machine(),
             "command": f"python benchmarks/laprep_convergence.py --updates {updates} --seeds {seed}",
             "wall_s": time.time() - start}
 
