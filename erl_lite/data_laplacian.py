@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .envs.gridworld import GridWorld
+from .envs.priors import make_prior
 from .laprep import lag_law
 from .metrics import random_walk_matrix
 
@@ -199,21 +200,20 @@ def buffer_frequencies(env: GridWorld, cfg, num_buffers: int, seed: int) -> np.n
 
     Each buffer holds ``cfg.buffer_batches`` consecutive batches of ``cfg.num_walkers``
     walks of K steps, as :class:`erl_lite.laprep.RandomWalkData` collects them: the first
-    batch starts from :func:`start_law`, the next ones from where the walks ended
-    (non-uniform prior: each walker sent back to s0 with probability p) or afresh
-    (uniform prior); every one of a walk's K + 1 states counts, as ``sample_pairs``
+    batch starts from :func:`start_law`, the next ones as the prior's ``next_batch`` gives
+    them (non-uniform prior: each walker sent back to s0 with probability p, else where its
+    walk ended; uniform prior: afresh); every one of a walk's K + 1 states counts, as ``sample_pairs``
     draws them.
     """
     rng = np.random.default_rng(seed)
-    n, N = env.n_states, cfg.num_walkers
-    states = rng.choice(n, size=num_buffers * N, p=start_law(env, cfg.prior, cfg.p_reset, cfg.horizon))
-    owner = np.repeat(np.arange(num_buffers), N)[:, None] * n
+    n, walkers = env.n_states, num_buffers * cfg.num_walkers
+    prior = make_prior(cfg.prior, env, walkers, cfg.p_reset)  # every buffer's walkers side by side
+    states = rng.choice(n, size=walkers, p=start_law(env, cfg.prior, cfg.p_reset, cfg.horizon))
+    owner = np.repeat(np.arange(num_buffers), cfg.num_walkers)[:, None] * n
     counts = np.zeros(num_buffers * n)
     for batch in range(cfg.buffer_batches):
-        if batch and cfg.prior == "uniform":
-            states = rng.integers(0, n, num_buffers * N)
-        elif batch:
-            states = np.where(rng.random(num_buffers * N) < cfg.p_reset, env.start, states)
+        if batch:
+            states = prior.next_batch(states, rng)
         walks = env.random_walk(states, cfg.horizon, rng)  # [S N, K+1]
         states = walks[:, -1]
         counts += np.bincount((owner + walks).ravel(), minlength=num_buffers * n)
