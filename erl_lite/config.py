@@ -39,13 +39,18 @@ def get_budget(name: str | None = None) -> str:
 # Updates of Algorithm 1 on the gridworlds (paper: 700 epochs x 10 updates); erl_preset.
 BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
 # Exceptions per budget and maze, read before BUDGET_UPDATES (the MuJoCo mazes have no other entry).
-# Book: T-maze seed 1 unfolds its second branch late: dynamics rank 0.86 (random pairs 0.78) at 4000
-# updates, 0.92 (0.87) at 5000, 0.97 (0.94) at 6000, 0.99 at 7000; a T-maze update costs about 0.8 of
-# a U-maze one, so 6000 of them take about as long as 4000. AntMaze book budget: one update at N = 32,
-# K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
+# Book: the paper's mazes train as long as the book's verdicts need, measured by
+# benchmarks/book_length.py (results/book_length): a run of u updates is the first u of a longer one,
+# so the book's own runs at 4000 (6000) updates gave every verdict of Figures 3, 4, 5, 7, 9 and 10 at
+# their snapshot points. U-maze: every verdict as at 4000 from 2400 on, every seed (0-4) at dynamics
+# rank 1.00 from 2800 (seed 1 0.88 at 2400): 2800. 4-rooms: as at 4000 from 3200 (at 2800 one Figure 7
+# comparison changes, at 2400 Figure 3's check fails): 3200. T-maze: some Figure 4, 5 or 7 verdict
+# differs at every point before 6000, and seed 1 unfolds its second branch late (rank 0.82 at 3600,
+# 0.93 at 5400, 0.97 at 6000): 6000. AntMaze book budget: one update at N = 32, K = 500 is 16000
+# control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
 BUDGET_UPDATES_BY_MAZE = {
     "smoke": {"antmaze": 2, "pointmaze": 2},
-    "book": {"tmaze": 6000, "antmaze": 8, "pointmaze": 800},
+    "book": {"umaze": 2800, "tmaze": 6000, "fourrooms": 3200, "antmaze": 8, "pointmaze": 800},
     "paper": {"antmaze": 10000, "pointmaze": 10000},
 }
 # A maze of one's own (a layout file) trains at least LAYOUT_UPDATES_PER_STEP x its furthest BFS distance

@@ -38,7 +38,7 @@ gradient is rounding, which RMSprop's first steps scale up to ~1e-3 (the embeddi
 up to a translation); and once the rounding has grown enough that a uniform falls between
 the two runs' cumulative probabilities, a walker takes another step and the two runs become
 different samples of the same training (U-maze, book settings: seed 0 after 9 updates,
-seed 1 after 31, seed 2 after 40). At the book budget (4000 updates, U-maze, seeds 0-2) both
+seed 1 after 31, seed 2 after 40). At 4000 updates (U-maze, seeds 0-2; the book budget then) both
 trainers end at dynamics rank 0.999 on every seed and meet chapter 6's Figure 3 targets
 (``benchmarks/seeds_together.py --compare``), but their embeddings differ as two seeds'
 would, so the book's stored runs stay on :func:`erl.train`.

@@ -31,8 +31,9 @@ def test_presets_are_appendix_b():
 
 
 def test_book_budget_lengths_per_maze():
-    assert erl_preset("umaze", "book").num_updates == erl_preset("fourrooms", "book").num_updates == 4000
-    assert erl_preset("tmaze", "book").num_updates == 6000  # config.BUDGET_UPDATES_BY_MAZE
+    # config.BUDGET_UPDATES_BY_MAZE: the book's lengths measured by benchmarks/book_length.py
+    assert (erl_preset("umaze", "book").num_updates, erl_preset("tmaze", "book").num_updates,
+            erl_preset("fourrooms", "book").num_updates) == (2800, 6000, 3200)
     assert erl_preset("tmaze", "smoke").num_updates == erl_preset("umaze", "smoke").num_updates
 
 

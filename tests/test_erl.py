@@ -157,3 +157,30 @@ def test_a_checkpoint_of_another_config_is_refused(tmp_path, monkeypatch):
         train(smoke(num_updates=4), progress=False, checkpoint=ckpt, checkpoint_every=2)
     with pytest.raises(ValueError, match="another config"):
         train(smoke(num_updates=4, seed=5), progress=False, checkpoint=ckpt, checkpoint_every=2)
+
+
+def _without_clock(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_a_shorter_run_is_the_start_of_a_longer_one():
+    """What benchmarks/book_length.py rests on: a run of u updates is the first u updates of a longer
+    run bit for bit, so the longer run's snapshot at u is the shorter run's result."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "book_length.py"
+    spec = importlib.util.spec_from_file_location("book_length", path)
+    book_length = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(book_length)
+
+    long = train(smoke(num_updates=12, num_snapshots=4), progress=False)  # snapshots at 3, 6, 9, 12
+    short = train(smoke(num_updates=6, num_snapshots=2), progress=False)  # snapshots at 3, 6
+    cut = book_length.truncate(long, 6, GridWorld.from_name("umaze"))
+    np.testing.assert_array_equal(cut["embedding"], short["embedding"])
+    np.testing.assert_array_equal(cut["snapshots"], short["snapshots"])
+    assert _without_clock(cut["history"]) == _without_clock(short["history"])
+    for key in ("dynamics_rank", "pairwise_rank", "reach", "coverage", "loss_rep"):
+        assert cut["metrics"][key] == short["metrics"][key], key
+    with pytest.raises(ValueError, match="not a snapshot point"):
+        book_length.truncate(long, 5, GridWorld.from_name("umaze"))

@@ -124,4 +124,4 @@ def test_a_layout_trains_for_longer_the_further_its_far_end(steps, tmp_path):
         assert cfg.num_updates == max(C.BUDGET_UPDATES[budget], C.LAYOUT_UPDATES_PER_STEP * steps)
     assert make_config("erl", str(path), budget="smoke").num_updates == C.BUDGET_UPDATES["smoke"]
     # the paper's mazes keep their measured lengths, whatever their size
-    assert make_config("erl", "umaze", budget="book").num_updates == C.BUDGET_UPDATES["book"]
+    assert make_config("erl", "umaze", budget="book").num_updates == C.BUDGET_UPDATES_BY_MAZE["book"]["umaze"]

@@ -77,7 +77,7 @@ class HierarchyConfig:
     """transitions of each DCO option's own uniform-prior data set (the paper: 500,000)"""
     skill_updates: int = 400
     """updates of train_skills for our pi_low on the frozen phi"""
-    # Departure: Algorithm 1 trains pi_low over 4000+ updates while its walkers spread from s0 to
+    # Departure: Algorithm 1 trains pi_low over thousands of updates while its walkers spread from s0 to
     # the whole maze; a 400-update retrain from the non-uniform prior on the frozen phi never gets
     # there (U-maze, seed 0, book phi: the best skill per call stops 30 steps from g). The uniform
     # prior gives the retrained skills the coverage ERL's own pi_low had at the end of training.
