@@ -1,4 +1,5 @@
 """Tests of the evaluation protocol (Figures 4 and 5) against values computed by hand or exactly."""
+import dataclasses
 import json
 
 import numpy as np
@@ -11,7 +12,7 @@ from erl_lite.evaluate import protocol
 from erl_lite.evaluate.control import DeepAgent
 from erl_lite.evaluate.lfa import LinearCriticAgent, value_fit_r2
 from erl_lite.evaluate.task import (GOALS, EvalConfig, a2c_loss, episode_returns, eval_preset, goal_state,
-                                    optimal_return, run_episodes, start_states, train_agent)
+                                    optimal_return, run_episodes, start_states, train_agent, train_agents)
 from erl_lite.metrics import value_iteration
 from erl_lite.runs import RunStore
 
@@ -102,6 +103,75 @@ def test_batched_runner_matches_per_episode_loop():
     assert ended > 5  # the comparison covered episodes that reached the goal
 
 
+def test_agents_stepping_together_take_the_steps_they_take_alone():
+    env = GridWorld.from_name("tmaze")
+    rng = np.random.default_rng(5)
+    goal = goal_state(env)
+    probs = rng.dirichlet(np.ones(4), size=(3, env.n_states))
+    probs[..., 3] *= 4
+    probs /= probs.sum(-1, keepdims=True)
+    starts = np.stack([start_states(env, goal, "uniform", 40, rng) for _ in range(3)])
+    uniforms = rng.random((3, 40, 100))
+    together = run_episodes(env.transitions, goal, probs, starts, uniforms)
+    for a in range(3):
+        alone = run_episodes(env.transitions, goal, probs[a], starts[a], uniforms[a])
+        for k, v in alone.items():
+            np.testing.assert_array_equal(together[k][a], v)
+    assert together["alive"].sum(-1).min() < 100  # some episodes ended early, the rest ran on
+
+
+def _agents(kind, env, seeds, dims, batches=40):
+    cfgs = [eval_preset(kind, env.name, "book", representation=f"r{s}", seed=s, num_batches=batches) for s in seeds]
+    feats = [protocol.normalize(np.random.default_rng(10 + s).normal(size=(env.n_states, d)))
+             for s, d in zip(seeds, dims)]
+    return [protocol.make_agent(c, f) for c, f in zip(cfgs, feats)], cfgs
+
+
+@pytest.mark.parametrize("kind", ["lfa", "control"])
+def test_an_agent_trained_with_others_is_the_agent_trained_alone(kind):
+    env = GridWorld.from_name("umaze")
+    seeds = (2, 0, 1)
+    agents, cfgs = _agents(kind, env, seeds, (2, 2, 2))
+    together = train_agents(agents, env, cfgs)
+    for i in (1, 0):  # each seed alone, in another order than in the batch
+        alone_agent, alone_cfg = _agents(kind, env, seeds[i:i + 1], (2,))
+        alone = train_agent(alone_agent[0], env, alone_cfg[0])
+        for k in ("return", "success", "steps", "value_loss", "entropy", "values"):
+            np.testing.assert_array_equal(together[i][k], alone[k])
+        for p, q in zip(agents[i].parameters(), alone_agent[0].parameters()):  # trained in place, the same
+            assert torch.equal(p, q)
+    assert not np.array_equal(together[0]["return"], together[1]["return"])  # the seeds did differ
+    assert together[0]["return"][-5:].mean() > together[0]["return"][:5].mean()  # and the agents learned
+
+
+def test_agents_trained_together_must_share_their_config():
+    env = GridWorld.from_name("tmaze")
+    agents, cfgs = _agents("lfa", env, (0, 1), (2, 2), batches=3)
+    with pytest.raises(ValueError, match="share their config"):
+        train_agents(agents, env, [cfgs[0], dataclasses.replace(cfgs[1], lr=1e-2)])
+
+
+def test_missing_curves_go_in_groups_of_one_config_and_one_d():
+    env = GridWorld.from_name("tmaze")
+    base = eval_preset("lfa", "tmaze", "smoke")
+    items = [(dataclasses.replace(base, seed=s, representation=f"r{s}"), np.zeros((env.n_states, 2 + (s >= 5))))
+             for s in range(8)]
+    items.append((dataclasses.replace(base, seed=9, representation="r9", lr=1e-2), np.zeros((env.n_states, 2))))
+    for processes in (1, 2, 4):
+        groups = protocol.batches_of(items, processes)
+        seen = sorted(c.seed for cfgs, _ in groups for c in cfgs)
+        assert seen == list(range(8)) + [9]  # each curve once
+        for cfgs, embs in groups:
+            assert len({(dataclasses.replace(c, seed=0, representation=""), e.shape[1])
+                        for c, e in zip(cfgs, embs)}) == 1
+        sizes = {}
+        for cfgs, embs in groups:
+            sizes.setdefault((cfgs[0].lr, embs[0].shape[1]), []).append(len(cfgs))
+        assert sizes[base.lr, 2] == {1: [5], 2: [3, 2], 4: [2, 1, 1, 1]}[processes]  # split across processes
+        assert sizes[base.lr, 3] == {1: [3], 2: [2, 1], 4: [1, 1, 1]}[processes]
+        assert sizes[1e-2, 2] == [1]
+
+
 def test_a2c_loss_by_hand():
     logits = torch.zeros(3, 4, requires_grad=True)  # uniform policy: log pi = -log 4, H = log 4
     values = torch.tensor([0.5, 0.0, 0.0], requires_grad=True)
@@ -187,7 +257,7 @@ def test_curves_are_cached(tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("recomputed a stored curve")
 
-    monkeypatch.setattr(protocol, "evaluate", boom)
+    monkeypatch.setattr(protocol, "evaluate_together", boom)
     second = protocol.get_curve(cfg, emb, store)
     np.testing.assert_array_equal(first["return"], second["return"])
 

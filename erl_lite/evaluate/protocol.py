@@ -21,8 +21,10 @@ Evaluation curves are cached in the run store like representations: the
 :class:`~erl_lite.evaluate.task.EvalConfig` names the representation by its
 run-store id, which covers the representation's whole config and the package
 version, so a retrained representation gets new curves. Missing curves are
-computed in parallel processes by :func:`erl_lite.experiments.run_parallel`
-(spawn, one torch thread each), as the representations are.
+trained together, the agents of one maze and kind as one batched computation
+(:func:`erl_lite.evaluate.task.train_agents`: each curve is the one its agent
+would have alone, bit for bit), in as many groups as there are parallel processes
+(:func:`erl_lite.experiments.run_parallel`: spawn, one torch thread each).
 
 Example::
 
@@ -43,7 +45,7 @@ from ..envs.gridworld import GridWorld
 from ..runs import RunStore, write_json
 from .control import DeepAgent
 from .lfa import LinearCriticAgent, value_fit_r2
-from .task import EvalConfig, eval_preset, goal_state, train_agent
+from .task import EvalConfig, batch_key, eval_preset, goal_state, train_agents
 
 # name -> the representation run (experiments.spec arguments) it stands for.
 REPRESENTATIONS = {
@@ -86,29 +88,49 @@ def make_agent(cfg: EvalConfig, features: np.ndarray) -> torch.nn.Module:
     return cls(features, hidden=cfg.hidden, generator=gen)
 
 
+def evaluate_together(cfgs: list[EvalConfig], embeddings: list[np.ndarray], progress: bool = False) -> list[dict]:
+    """Train the agents of ``cfgs`` on their ``embeddings`` ([n_states, d] each, normalised here) together
+    (:func:`erl_lite.evaluate.task.train_agents`); their learning curves, each the one it would have alone.
+
+    The configs differ at most in seed and representation, and the embeddings share d.
+    """
+    env = GridWorld.load(cfgs[0].env)
+    for cfg, embedding in zip(cfgs, embeddings):
+        if embedding.shape[0] != env.n_states:
+            raise ValueError(f"embedding has {embedding.shape[0]} rows, {cfg.env} has {env.n_states} states")
+    torch.manual_seed(cfgs[0].seed)  # nothing should draw from it; belt and braces for reproducibility
+    agents = [make_agent(cfg, normalize(embedding, cfg.normalize)) for cfg, embedding in zip(cfgs, embeddings)]
+    return train_agents(agents, env, cfgs, progress=progress)
+
+
 def evaluate(cfg: EvalConfig, embedding: np.ndarray, progress: bool = False) -> dict:
     """Train the agent of ``cfg`` on ``embedding`` [n_states, d] (normalised here); its learning curve."""
-    env = GridWorld.load(cfg.env)
-    if embedding.shape[0] != env.n_states:
-        raise ValueError(f"embedding has {embedding.shape[0]} rows, {cfg.env} has {env.n_states} states")
-    torch.manual_seed(cfg.seed)  # nothing should draw from it; belt and braces for reproducibility
-    agent = make_agent(cfg, normalize(embedding, cfg.normalize))
-    return train_agent(agent, env, cfg, progress=progress)
+    return evaluate_together([cfg], [embedding], progress)[0]
+
+
+def store_curves(cfgs: list[EvalConfig], embeddings: list[np.ndarray], store: RunStore,
+                 progress: bool = False) -> None:
+    """Compute the curves of ``cfgs`` the run store lacks, together, and store each (kind ``eval-<agent>``)."""
+    todo = [(cfg, emb) for cfg, emb in zip(cfgs, embeddings) if not store.has(cfg, kind=f"eval-{cfg.agent}")]
+    if not todo:
+        return
+    curves = evaluate_together([c for c, _ in todo], [e for _, e in todo], progress=progress)
+    for (cfg, _), curve in zip(todo, curves):
+        def run(tmp: Path, curve=curve, cfg=cfg):
+            np.savez_compressed(tmp / "curve.npz", **{k: np.asarray(curve[k]) for k in CURVE_KEYS})
+            write_json(tmp / "config.json", C.to_dict(cfg))
+            write_json(tmp / "metrics.json", {"wall_s": float(curve["wall_s"]),
+                                              "final_return": float(np.mean(curve["return"][-10:]))})
+
+        store.get_or_run(cfg, run, kind=f"eval-{cfg.agent}")
 
 
 def get_curve(cfg: EvalConfig, embedding: np.ndarray, store: RunStore | None = None,
               progress: bool = False) -> dict:
     """The learning curve of ``cfg`` from the run store, computed (and stored) only if absent."""
     store = RunStore() if store is None else store
-
-    def run(tmp: Path):
-        curve = evaluate(cfg, embedding, progress=progress)
-        np.savez_compressed(tmp / "curve.npz", **{k: np.asarray(curve[k]) for k in CURVE_KEYS})
-        write_json(tmp / "config.json", C.to_dict(cfg))
-        write_json(tmp / "metrics.json", {"wall_s": float(curve["wall_s"]),
-                                          "final_return": float(np.mean(curve["return"][-10:]))})
-
-    path = store.get_or_run(cfg, run, kind=f"eval-{cfg.agent}")
+    store_curves([cfg], [embedding], store, progress=progress)
+    path = store.path(cfg, kind=f"eval-{cfg.agent}")
     with np.load(path / "curve.npz") as f:
         out = {k: f[k] for k in CURVE_KEYS}
     out["wall_s"] = json.loads((path / "metrics.json").read_text())["wall_s"]
@@ -116,9 +138,27 @@ def get_curve(cfg: EvalConfig, embedding: np.ndarray, store: RunStore | None = N
 
 
 def _worker(item):
-    cfg, embedding, root = item
-    get_curve(cfg, embedding, RunStore(root))
+    cfgs, embeddings, root = item
+    store_curves(cfgs, embeddings, RunStore(root))
     return True
+
+
+def batches_of(items: list[tuple], processes: int | None = None) -> list[tuple]:
+    """The missing curves [(cfg, embedding)] as groups that train together: the same batch key
+    (:func:`~erl_lite.evaluate.task.batch_key`) and d, each group cut into at most ``processes``
+    (default :func:`~erl_lite.executors.default_processes`) nearly equal parts so that every worker
+    has one to train. Returns [(cfgs, embeddings)]."""
+    from ..executors import default_processes
+
+    processes = default_processes() if processes is None else processes
+    groups: dict = {}
+    for cfg, emb in items:
+        groups.setdefault((batch_key(cfg), np.shape(emb)[1]), []).append((cfg, emb))
+    out = []
+    for group in groups.values():
+        for part in np.array_split(np.arange(len(group)), min(len(group), max(1, processes))):
+            out.append(([group[i][0] for i in part], [group[i][1] for i in part]))
+    return out
 
 
 def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), seeds=None,
@@ -127,8 +167,8 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     """Learning curves of ``agent`` for every (maze, representation, seed), from the run store.
 
     The representations are fetched (trained if missing) with
-    :func:`erl_lite.experiments.get_runs`; missing curves are computed
-    ``processes`` at a time.
+    :func:`erl_lite.experiments.get_runs`; missing curves are trained together
+    (:func:`batches_of`: one group per maze and d, cut into ``processes`` parts).
 
     Args:
         agent: ``lfa`` (Figure 4) or ``control`` (Figure 5).
@@ -159,8 +199,9 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
         rep_id = store.path(rep_cfg, method).name
         cfg = eval_preset(agent, e, budget, representation=rep_id, seed=s, **overrides)
         items.append((cfg, run["embedding"]))
-    missing = [(cfg, emb, store.root) for cfg, emb in items if not store.has(cfg, kind=f"eval-{agent}")]
-    run_parallel(_worker, missing, processes, progress, desc=f"{agent}: {len(missing)} evaluation runs")
+    missing = [(cfg, emb) for cfg, emb in items if not store.has(cfg, kind=f"eval-{agent}")]
+    run_parallel(_worker, [(cfgs, embs, store.root) for cfgs, embs in batches_of(missing, processes)], processes,
+                 progress, desc=f"{agent}: {len(missing)} evaluation runs")
     out: dict = {}
     for (e, r, s), (cfg, emb) in zip(keys, items):
         curve = get_curve(cfg, emb, store)

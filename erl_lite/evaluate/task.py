@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch import nn
 
 from ..agent import mc_returns, softmax
 from ..config import (EVAL_BUDGET_BATCHES, check_choice, check_non_negative, check_positive_int, get_budget,
@@ -127,44 +128,61 @@ def start_states(env: GridWorld, goal: int, start: str, num: int, rng: np.random
 
 def run_episodes(transitions: np.ndarray, goal: int, probs: np.ndarray, starts: np.ndarray,
                  uniforms: np.ndarray) -> dict:
-    """Run B episodes of T steps together under a fixed policy table.
+    """Run B episodes of T steps together under a fixed policy table (or A agents' B episodes each).
 
     The action at step t of episode b is the inverse CDF of ``pi(. | s_t)`` at
     ``uniforms[b, t]``: the number of cumulative probabilities ``<= u``. An
     episode ends when it enters the goal; after that it stays there, with
-    reward 0 and ``alive`` False.
+    reward 0 and ``alive`` False. With a leading agent axis (``probs`` [A, n_states, 4],
+    ``starts`` [A, B], ``uniforms`` [A, B, T]) agent a's episodes follow ``probs[a]``: the
+    A x B episodes step together, and each is the episode it would be alone (integer
+    lookups and comparisons only, so bit for bit).
 
     Args:
         transitions: [n_states, 4] next state per (state, action).
         goal: the goal state.
-        probs: [n_states, 4] action probabilities at every state.
-        starts: [B] start states (not the goal).
-        uniforms: [B, T] draws in [0, 1).
+        probs: [n_states, 4] (or [A, n_states, 4]) action probabilities at every state.
+        starts: [B] (or [A, B]) start states (not the goal).
+        uniforms: [B, T] (or [A, B, T]) draws in [0, 1).
     Returns:
         dict of numpy arrays: ``states`` [B, T+1], ``actions`` [B, T], ``rewards``
         [B, T] float (1.0 on the step that enters the goal), ``alive`` [B, T]
-        bool (the step is part of the episode).
+        bool (the step is part of the episode); each with the leading [A] if given one.
     """
-    B, T = uniforms.shape
-    cdf = np.cumsum(probs, axis=1)[:, :3]  # [n, 3]; the last action takes the rest
-    states = np.empty((B, T + 1), dtype=np.int64)
-    actions = np.zeros((B, T), dtype=np.int64)
-    alive = np.zeros((B, T), dtype=bool)
-    states[:, 0] = starts
-    live = starts != goal
+    stacked = np.ndim(probs) == 3
+    if not stacked:
+        probs, starts, uniforms = probs[None], np.asarray(starts)[None], uniforms[None]
+    A, B, T = uniforms.shape
+    n = probs.shape[1]
+    cdf = np.cumsum(probs, axis=-1).reshape(A * n, 4)
+    c0, c1, c2 = (np.ascontiguousarray(cdf[:, k]) for k in range(3))  # the last action takes the rest
+    row = np.repeat(np.arange(A) * n, B)  # [A*B]: where episode b's agent's table starts in cdf
+    nxt_flat = np.ascontiguousarray(transitions, dtype=np.int64).reshape(-1)  # [n * 4]: s * 4 + action
+    u = np.ascontiguousarray(uniforms.reshape(A * B, T).T)  # [T, A*B]: step t's draws, contiguous
+    states = np.empty((T + 1, A * B), dtype=np.int64)  # time-major while stepping, transposed at the end
+    actions = np.zeros((T, A * B), dtype=np.int64)
+    alive = np.zeros((T, A * B), dtype=bool)
+    states[0] = np.asarray(starts).reshape(-1)
+    live = states[0] != goal
     for t in range(T):
-        s = states[:, t]
+        s = states[t]
         if not live.any():  # every episode has ended: the rest stays at the goal
-            states[:, t + 1:] = s[:, None]
+            states[t + 1:] = s
             break
-        a = (uniforms[:, t, None] >= cdf[s]).sum(1)
-        nxt = transitions[s, a]
-        alive[:, t] = live
-        actions[:, t] = np.where(live, a, 0)
-        states[:, t + 1] = np.where(live, nxt, s)
-        live = live & (nxt != goal)
+        r, ut = row + s, u[t]
+        a = (ut >= c0[r]).astype(np.int64)  # the inverse CDF: how many cumulative probabilities are <= u
+        a += ut >= c1[r]
+        a += ut >= c2[r]
+        nxt = nxt_flat[s * 4 + a]
+        alive[t] = live
+        actions[t] = np.where(live, a, 0)
+        states[t + 1] = np.where(live, nxt, s)
+        live &= nxt != goal
+    # episode-major and C-contiguous, as the loss's sums expect (their order follows the memory layout)
+    states, actions, alive = (np.ascontiguousarray(x.T) for x in (states, actions, alive))
     rewards = (alive & (states[:, 1:] == goal)).astype(np.float64)
-    return dict(states=states, actions=actions, rewards=rewards, alive=alive)
+    out = dict(states=states, actions=actions, rewards=rewards, alive=alive)
+    return {k: v.reshape(A, B, -1) if stacked else v for k, v in out.items()}
 
 
 def a2c_loss(logits: torch.Tensor, values: torch.Tensor, batch: dict, gamma: float,
@@ -176,81 +194,139 @@ def a2c_loss(logits: torch.Tensor, values: torch.Tensor, batch: dict, gamma: flo
     (``alive``), the advantage detached, ``G_t = sum_{j>=t} gamma^(j-t) r_j``.
 
     Args:
-        logits: [n_states, 4] actor logits at every state.
-        values: [n_states] critic at every state.
-        batch: the dict of :func:`run_episodes`.
+        logits: [n_states, 4] actor logits at every state (or [A, n_states, 4]: A agents).
+        values: [n_states] critic at every state (or [A, n_states]).
+        batch: the dict of :func:`run_episodes` (with the leading [A] for A agents).
     Returns:
-        (scalar loss, dict of floats: policy_loss, value_loss, entropy).
+        (scalar loss, or [A] losses, one per agent; dict of floats, or of [A] numpy arrays:
+        policy_loss, value_loss, entropy).
     """
-    s = torch.as_tensor(batch["states"][:, :-1])
+    stacked = logits.dim() == 3
+    if not stacked:
+        logits, values, batch = logits[None], values[None], {k: v[None] for k, v in batch.items()}
+    agent = torch.arange(logits.shape[0])[:, None, None]  # [A, 1, 1]
+    s = torch.as_tensor(batch["states"][:, :, :-1])  # [A, B, T]
     a = torch.as_tensor(batch["actions"])
     mask = torch.as_tensor(batch["alive"], dtype=torch.float32)
     returns = mc_returns(torch.as_tensor(batch["rewards"], dtype=torch.float32), gamma)
-    logp_all = torch.log_softmax(logits, -1)  # [n, 4]
-    entropy_all = -(logp_all.exp() * logp_all).sum(-1)  # [n]
-    n = mask.sum().clamp(min=1.0)
-    v = values[s]  # [B, T]
-    logp = logp_all[s, a]
+    logp_all = torch.log_softmax(logits, -1)  # [A, n, 4]
+    entropy_all = -(logp_all.exp() * logp_all).sum(-1)  # [A, n]
+    n = mask.sum((1, 2)).clamp(min=1.0)  # [A]
+    v = values[agent, s]  # [A, B, T]
+    logp = logp_all[agent, s, a]
     advantage = (returns - v).detach()
-    policy_loss = -(logp * advantage * mask).sum() / n
-    value_loss = (((returns - v) ** 2) * mask).sum() / n
-    entropy = (entropy_all[s] * mask).sum() / n
+    policy_loss = -(logp * advantage * mask).sum((1, 2)) / n
+    value_loss = (((returns - v) ** 2) * mask).sum((1, 2)) / n
+    entropy = (entropy_all[agent, s] * mask).sum((1, 2)) / n
     loss = policy_loss + value_coef * value_loss - entropy_coef * entropy
-    return loss, dict(policy_loss=policy_loss.item(), value_loss=value_loss.item(), entropy=entropy.item())
+    info = dict(policy_loss=policy_loss, value_loss=value_loss, entropy=entropy)
+    if not stacked:
+        return loss[0], {k: x.item() for k, x in info.items()}
+    return loss, {k: x.detach().numpy().copy() for k, x in info.items()}
 
 
 def episode_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
-    """Discounted return from the start of each episode, ``G_0 = sum_t gamma^t r_t``: rewards [B, T] -> [B]."""
-    return rewards @ (gamma ** np.arange(rewards.shape[1]))
+    """Discounted return from the start of each episode, ``G_0 = sum_t gamma^t r_t``: rewards [..., T] -> [...]."""
+    return rewards @ (gamma ** np.arange(rewards.shape[-1]))
+
+
+class AgentBatch(nn.Module):
+    """A agents as one module: their tables stacked on a leading agent axis.
+
+    Each agent computes its own tables with its own weights (so each is what it would be alone,
+    bit for bit); one Adam over the batch's parameters is A independent Adams (Adam is
+    elementwise). The agents are trained in place.
+
+    Args:
+        agents: A modules with ``tables() -> (logits [n_states, 4], values [n_states])``.
+    """
+
+    def __init__(self, agents: list[nn.Module]):
+        super().__init__()
+        self.agents = nn.ModuleList(agents)
+
+    def tables(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(logits [A, n_states, 4], values [A, n_states]) at every state, with grad."""
+        logits, values = zip(*(agent.tables() for agent in self.agents))
+        return torch.stack(logits), torch.stack(values)
+
+
+def batch_key(cfg: EvalConfig) -> EvalConfig:
+    """What agents trained together must share: ``cfg`` but for its seed and representation."""
+    return replace(cfg, seed=0, representation="")
 
 
 @one_torch_thread
+def train_agents(agents: list[torch.nn.Module], env: GridWorld, cfgs: list[EvalConfig],
+                 progress: bool = False) -> list[dict]:
+    """Train A agents on the goal task by A2C-MC together; their learning curves, one point per batch.
+
+    Agent a is ``agents[a]`` on ``cfgs[a]``; the configs differ at most in their seed and
+    representation (:func:`batch_key`). Each batch collects the 80 episodes of every agent in one
+    loop over time (:func:`run_episodes`), computes every agent's loss from its own tables
+    (:func:`a2c_loss`) and takes one Adam step for all (:class:`AgentBatch`); the agents are trained in place.
+    Agent a draws its episodes' random numbers from ``np.random.default_rng(cfgs[a].seed)`` alone,
+    in the order one agent trained alone draws them, so its curve does not depend on its
+    batch-mates (the tests check it).
+
+    Returns:
+        one dict per agent (see :func:`train_agent`).
+    """
+    from tqdm.auto import tqdm
+
+    if len({batch_key(c) for c in cfgs}) != 1:
+        raise ValueError("agents trained together must share their config but for seed and representation")
+    cfg, A = cfgs[0], len(agents)
+    goal = goal_state(env, cfg.goal)
+    rngs = [np.random.default_rng(c.seed) for c in cfgs]
+    net = AgentBatch(agents)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    keys = ("return", "success", "steps", "value_loss", "entropy")
+    curve = {k: np.zeros((A, cfg.num_batches)) for k in keys}
+    t0 = time.perf_counter()
+    for i in tqdm(range(cfg.num_batches), disable=not progress, desc=f"{A} x {cfg.agent} {env.name}"):
+        # --- collect 80 episodes of every agent with its current policy, all at once
+        with torch.no_grad():
+            logits, _ = net.tables()
+        probs = softmax(logits.numpy())  # [A, n, 4]
+        starts = np.stack([start_states(env, goal, cfg.start, cfg.num_episodes, r) for r in rngs])
+        uniforms = np.stack([r.random((cfg.num_episodes, cfg.episode_length)) for r in rngs])
+        batch = run_episodes(env.transitions, goal, probs, starts, uniforms)  # [A, B, ...]
+        # --- every agent's A2C loss and one Adam step for all
+        logits, values = net.tables()
+        loss, info = a2c_loss(logits, values, batch, cfg.gamma, cfg.entropy_coef, cfg.value_coef)
+        opt.zero_grad()
+        loss.sum().backward()
+        opt.step()
+        # --- log
+        curve["return"][:, i] = episode_returns(batch["rewards"], cfg.gamma).mean(-1)
+        curve["success"][:, i] = batch["rewards"].sum(-1).mean(-1)
+        curve["steps"][:, i] = batch["alive"].sum(-1).mean(-1)
+        curve["value_loss"][:, i], curve["entropy"][:, i] = info["value_loss"], info["entropy"]
+    with torch.no_grad():
+        _, values = net.tables()
+    wall = time.perf_counter() - t0
+    episodes = (np.arange(cfg.num_batches) + 1) * cfg.num_episodes
+    return [dict({k: curve[k][a] for k in keys}, episodes=episodes, values=values[a].numpy().astype(np.float64),
+                 wall_s=wall / A) for a in range(A)]
+
+
 def train_agent(agent: torch.nn.Module, env: GridWorld, cfg: EvalConfig, progress: bool = False) -> dict:
     """Train ``agent`` on the goal task of ``cfg`` by A2C-MC; the learning curve, one point per batch.
 
     Seeds once: the agent's weights were drawn by its constructor; the episodes
-    use ``np.random.default_rng(cfg.seed)``.
+    use ``np.random.default_rng(cfg.seed)``. The same computation as one agent of
+    :func:`train_agents`.
 
     Returns:
         dict of numpy arrays [num_batches]: ``episodes`` (episodes trained on
         after the batch), ``return`` (mean discounted return G_0 of the batch's
         episodes), ``success`` (fraction that reached the goal, the undiscounted
         return), ``steps`` (mean episode length), ``value_loss``, ``entropy``;
-        and ``values`` [n_states], the critic at the end, and ``wall_s``.
+        and ``values`` [n_states], the critic at the end, and ``wall_s`` (of
+        a batch of A agents: its wall time over A).
     """
-    from tqdm.auto import tqdm
-
-    goal = goal_state(env, cfg.goal)
-    rng = np.random.default_rng(cfg.seed)
-    opt = torch.optim.Adam(agent.parameters(), lr=cfg.lr)
-    keys = ("return", "success", "steps", "value_loss", "entropy")
-    curve = {k: np.zeros(cfg.num_batches) for k in keys}
-    t0 = time.perf_counter()
-    for i in tqdm(range(cfg.num_batches), disable=not progress, desc=f"{cfg.agent} {env.name}"):
-        # --- collect 80 episodes with the current policy, all at once
-        with torch.no_grad():
-            logits, _ = agent.tables()
-        probs = softmax(logits.numpy())
-        starts = start_states(env, goal, cfg.start, cfg.num_episodes, rng)
-        uniforms = rng.random((cfg.num_episodes, cfg.episode_length))
-        batch = run_episodes(env.transitions, goal, probs, starts, uniforms)
-        # --- A2C loss and one Adam step
-        logits, values = agent.tables()
-        loss, info = a2c_loss(logits, values, batch, cfg.gamma, cfg.entropy_coef, cfg.value_coef)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        # --- log
-        curve["return"][i] = episode_returns(batch["rewards"], cfg.gamma).mean()
-        curve["success"][i] = batch["rewards"].sum(1).mean()
-        curve["steps"][i] = batch["alive"].sum(1).mean()
-        curve["value_loss"][i], curve["entropy"][i] = info["value_loss"], info["entropy"]
-    with torch.no_grad():
-        _, values = agent.tables()
-    curve["episodes"] = (np.arange(cfg.num_batches) + 1) * cfg.num_episodes
-    curve["values"] = values.numpy().astype(np.float64)
-    curve["wall_s"] = time.perf_counter() - t0
-    return curve
+    return train_agents([agent], env, [cfg], progress)[0]
 
 
 def optimal_return(env: GridWorld, goal: int, start: str = "uniform", gamma: float = 0.98) -> float:
