@@ -39,7 +39,7 @@ from erl_lite import config as C
 from erl_lite.envs.gridworld import GridWorld
 from erl_lite.evaluate import protocol, shaping
 from erl_lite.evaluate.task import eval_preset
-from erl_lite.experiments import get_runs, make_config, run_parallel, spec
+from erl_lite.experiments import get_runs, run_id, run_parallel, spec
 from erl_lite.figures import fig9_fig10
 from erl_lite.metrics import dynamics_rank, pairwise_rank
 from erl_lite.progression import ABLATION_SEEDS, PRIORS, SEEDS, final_numbers
@@ -63,18 +63,6 @@ def truncate(result: dict, update: int, env: GridWorld) -> dict:
     metrics = dict(history[-1], dynamics_rank=dynamics_rank(emb, env), pairwise_rank=pairwise_rank(emb, env))
     return dict(result, embedding=emb, snapshots=result["snapshots"][:i + 1],
                 snapshot_updates=result["snapshot_updates"][:i + 1], history=history, metrics=metrics)
-
-
-def rep_id(store: RunStore, s: dict) -> str:
-    s = dict(s)
-    method = s.pop("method")
-    return store.path(make_config(method, s.pop("env"), **s), method).name
-
-
-def _eval_worker(item):
-    cfg, embedding, root = item
-    protocol.get_curve(cfg, embedding, RunStore(root))
-    return True
 
 
 def _shaping_worker(item):
@@ -103,7 +91,7 @@ def measure(maze: str, points: int, budget: str, store: RunStore) -> dict:
                                    progress=False, store=store) for a in FIG45_BASELINES}
     embeddings, ids = shaping.get_embeddings((maze,), seeds, budget, store=store, progress=False)
     shaping_cfg = C.replace(shaping.shaping_preset(maze, budget), representation_ids=tuple(ids[maze]))
-    erl_ids = {s: rep_id(store, sp) for s, sp in zip(all_seeds, erl_specs)}
+    erl_ids = {s: run_id(sp, store) for s, sp in zip(all_seeds, erl_specs)}
 
     # every agent on every cut, computed in parallel and stored; then read back
     cut = {u: {s: truncate(r, u, env) for s, r in erl_runs.items()} for u in candidates}
@@ -116,9 +104,10 @@ def measure(maze: str, points: int, budget: str, store: RunStore) -> dict:
         emb_u = {**embeddings[maze], **{("erl", s): cut[u][s]["embedding"] for s in seeds}}
         ids_u = tuple((src, s, f"{i}@{u}" if src == "erl" else i) for src, s, i in ids[maze])
         shaping_items.append((u, C.replace(shaping_cfg, representation_ids=ids_u), emb_u))
-    run_parallel(_eval_worker, [(cfg, cut[u][s]["embedding"], store.root) for u, a, s, cfg in eval_items
-                                if not store.has(cfg, kind=f"eval-{cfg.agent}")], None, True,
-                 desc=f"{maze}: evaluation agents")
+    missing = [(cfg, cut[u][s]["embedding"]) for u, a, s, cfg in eval_items
+               if not store.has(cfg, kind=f"eval-{cfg.agent}")]
+    run_parallel(protocol.store_curves_job, [(cfgs, embs, store.root) for cfgs, embs in protocol.batches_of(missing)],
+                 None, True, desc=f"{maze}: {len(missing)} evaluation agents")
     run_parallel(_shaping_worker, [(cfg, emb, store.root) for u, cfg, emb in shaping_items
                                    if not store.has(cfg, kind="shaping")], None, True, desc=f"{maze}: shaping")
 

@@ -45,6 +45,13 @@ def spec(method: str, env: str, prior: str = "nonuniform", seed: int = 0,
     return dict(method=method, env=env, prior=prior, seed=seed, budget=C.get_budget(budget), **overrides)
 
 
+def run_id(s: dict, store: RunStore | None = None) -> str:
+    """The run-store id (the directory name, e.g. ``erl-<hash>``) of the run a :func:`spec` names."""
+    s = dict(s)
+    method = s.pop("method")
+    return (RunStore() if store is None else store).path(make_config(method, s.pop("env"), **s), method).name
+
+
 def run_meta(method: str, budget: str, cfg, command: str | None = None) -> dict:
     """What ``config.json`` holds: method, budget, the full config, its deviations, provenance
     (``source``: the :func:`~erl_lite.runs.source_fingerprint` of the code that trained it)."""

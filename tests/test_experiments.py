@@ -4,7 +4,7 @@ import re
 import numpy as np
 import pytest
 
-from erl_lite.experiments import get_run, get_runs, make_config, run_parallel, spec
+from erl_lite.experiments import get_run, get_runs, make_config, run_id, run_parallel, spec
 from erl_lite.runs import RunStore, load_result, source_fingerprint
 
 
@@ -21,6 +21,14 @@ def test_parallel_runs_come_back_in_the_order_asked_and_equal_serial_ones(tmp_pa
         assert r["config"]["config"]["seed"] == s["seed"]
         serial = get_run(method, env, progress=False, store=RunStore(tmp_path / "serial"), **s)
         assert np.array_equal(r["embedding"], serial["embedding"])
+
+
+def test_run_id_names_the_directory_a_run_is_stored_in(tmp_path):
+    store = RunStore(tmp_path)
+    a, b = spec("laprep", "tmaze", seed=1, budget="smoke"), spec("laprep", "tmaze", seed=2, budget="smoke")
+    get_runs([a], processes=1, progress=False, store=store)
+    assert [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == [run_id(a, store)]
+    assert run_id(a, store) != run_id(b, store) and run_id(a, store).startswith("laprep-")
 
 
 def test_run_parallel_returns_results_in_the_order_of_the_items():

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from .. import config as C
-from ..experiments import get_runs, make_config, run_parallel, spec
+from ..experiments import get_runs, run_id, run_parallel, spec
 from ..envs.gridworld import GridWorld
 from ..runs import RunStore, write_json
 from .control import DeepAgent
@@ -137,7 +137,8 @@ def get_curve(cfg: EvalConfig, embedding: np.ndarray, store: RunStore | None = N
     return out
 
 
-def _worker(item):
+def store_curves_job(item: tuple) -> bool:
+    """:func:`store_curves` of ``(cfgs, embeddings, run-store root)``: one job of :func:`run_parallel`."""
     cfgs, embeddings, root = item
     store_curves(cfgs, embeddings, RunStore(root))
     return True
@@ -193,14 +194,10 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     runs = get_runs(specs, processes=processes, progress=progress, store=store)
     items = []
     for (e, r, s), sp, run in zip(keys, specs, runs):
-        sp = dict(sp)
-        method = sp.pop("method")
-        rep_cfg = make_config(method, sp.pop("env"), **sp)
-        rep_id = store.path(rep_cfg, method).name
-        cfg = eval_preset(agent, e, budget, representation=rep_id, seed=s, **overrides)
+        cfg = eval_preset(agent, e, budget, representation=run_id(sp, store), seed=s, **overrides)
         items.append((cfg, run["embedding"]))
     missing = [(cfg, emb) for cfg, emb in items if not store.has(cfg, kind=f"eval-{agent}")]
-    run_parallel(_worker, [(cfgs, embs, store.root) for cfgs, embs in batches_of(missing, processes)], processes,
+    run_parallel(store_curves_job, [(cfgs, embs, store.root) for cfgs, embs in batches_of(missing, processes)], processes,
                  progress, desc=f"{agent}: {len(missing)} evaluation runs")
     out: dict = {}
     for (e, r, s), (cfg, emb) in zip(keys, items):

@@ -54,7 +54,7 @@ from ..agent import softmax
 from ..envs.gridworld import GridWorld
 from ..envs.gym_env import GridWorldEnv
 from ..envs.rewards import GoalReward, mean_scale
-from ..experiments import get_runs, make_config, run_parallel, spec
+from ..experiments import get_runs, run_id, run_parallel, spec
 from ..networks import one_torch_thread
 from ..runs import RunStore, write_json
 from .control import DeepAgent
@@ -551,10 +551,8 @@ def get_embeddings(envs=ENVS, seeds=None, budget: str | None = None, variants=FI
     runs = get_runs([sp for *_, sp in needed], processes=processes, progress=progress, store=store)
     embeddings, ids = {e: {} for e in envs}, {e: [] for e in envs}
     for (e, src, s, sp), run in zip(needed, runs):
-        sp = dict(sp)
-        method = sp.pop("method")
         embeddings[e][src, s] = run["embedding"]
-        ids[e].append((src, s, store.path(make_config(method, sp.pop("env"), **sp), method).name))
+        ids[e].append((src, s, run_id(sp, store)))
     return embeddings, ids
 
 
