@@ -1,4 +1,4 @@
-"""numpy's BLAS on one thread (what ``import erl_lite`` sets, erl_lite/threads.py) against one per core.
+"""numpy's BLAS and torch on one thread (what ``import erl_lite`` sets, erl_lite/threads.py) against one per core.
 
     python benchmarks/blas_threads.py [--rounds 3] [--busy N]
 
@@ -7,7 +7,10 @@ the ratios of one run), numpy's linear algebra that the chapters run: one 486 x 
 4-rooms graph), the 8 DCO options of a 4-rooms seed at the smoke budget (``dco.covering_options``,
 20,000 samples each: an eigendecomposition per option), and the 4-rooms' exact Laplacian
 eigenvectors (``metrics.laplacian_eigenvectors``, d = 10), each with BLAS limited to 1 thread and to
-one per core (threadpoolctl), and prints the medians and their ratio. ``--busy N`` (default: one per
+one per core (threadpoolctl); then torch's work outside the trainers (which take one thread
+themselves, ``networks.one_torch_thread``): a 128-wide MLP on one row (a policy read at one state,
+as the MuJoCo Figure 8 measures do) and on a table of 2,160 rows, with ``torch.set_num_threads``
+1 and one per core; and prints the medians and their ratio. ``--busy N`` (default: one per
 core) keeps N other processes spinning meanwhile, as a book build keeps every core training runs
 while its kernel computes: that is where OpenBLAS's threads, which wait for one another at every
 call, lose to one thread. ``--busy 0`` times an idle machine. A script, not a test.
@@ -25,6 +28,23 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 import erl_lite as erl
 from erl_lite import dco
+
+
+def torch_cases():
+    import torch
+
+    from erl_lite.networks import DenseMLP
+
+    net = DenseMLP(2, 8, 128, torch.Generator().manual_seed(0))
+    one, table = torch.randn(1, 2), torch.randn(2160, 2)
+
+    def rows(x, times):
+        with torch.no_grad():
+            for _ in range(times):
+                net(x)
+
+    return {"torch MLP on 1 row, 100 calls": lambda: rows(one, 100),
+            "torch MLP on 2,160 rows, 10 calls": lambda: rows(table, 10)}
 
 
 def cases():
@@ -64,6 +84,20 @@ def report(cores: int, busy: int, rounds: int) -> None:
                     t0 = time.perf_counter()
                     run()
                     times[name][threads].append(time.perf_counter() - t0)
+    import torch
+
+    for name, run in torch_cases().items():
+        times[name] = {1: [], cores: []}
+    before = torch.get_num_threads()
+    for _ in range(rounds):
+        for name, run in torch_cases().items():
+            for threads in (1, cores):
+                torch.set_num_threads(threads)
+                run()  # warm
+                t0 = time.perf_counter()
+                run()
+                times[name][threads].append(time.perf_counter() - t0)
+    torch.set_num_threads(before)
     print(f"{'':48s} {'1 thread':>10s} {f'{cores} threads':>10s} {'ratio':>8s}")
     for name, t in times.items():
         one, many = np.median(t[1]), np.median(t[cores])

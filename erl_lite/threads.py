@@ -1,13 +1,17 @@
-"""One BLAS thread per process, as one torch thread per run (:func:`erl_lite.networks.one_torch_thread`).
+"""One BLAS thread and one torch thread per process, as one torch thread per run (:func:`erl_lite.networks.one_torch_thread`).
 
 The package runs its parallel work as processes, one run each (:func:`erl_lite.experiments.run_parallel`,
 Ray tasks), and a chapter's kernel works beside them. numpy's OpenBLAS starts a thread per core in each
 process; on a shared 2-core machine those threads oversubscribe the cores, and numpy's small dense
 linear algebra slows by an order of magnitude: the 486 x 486 eigendecomposition of a 4-rooms DCO
 estimate, 8 of them per seed, or the smoke Figure 8 gridworld run (``benchmarks/blas_threads.py``
-prints the ratios). :func:`limit_blas` caps numpy's BLAS at one thread in this process and, through
-``OPENBLAS_NUM_THREADS``, in the processes it starts; ``import erl_lite`` calls it. A user who has set
-``OPENBLAS_NUM_THREADS`` (or ``OMP_NUM_THREADS``) keeps what they set.
+prints the ratios). torch's own thread pool does the same to the small networks that run outside
+the trainers (the trainers take one thread themselves): with the other core busy, a 128-wide MLP on
+one row (the MuJoCo Figure 8 measures read a policy or a DCO option's f at one state at a time)
+took 27 ms a call on two threads against 0.05 ms on one. :func:`limit_blas` caps numpy's BLAS and
+torch's intra-op threads at one in this process and, through ``OPENBLAS_NUM_THREADS``, numpy's in the
+processes it starts (the package's workers set their torch thread themselves); ``import erl_lite``
+calls it. A user who has set ``OPENBLAS_NUM_THREADS`` (or ``OMP_NUM_THREADS``) keeps what they set.
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
 
 
 def limit_blas(threads: int = 1) -> bool:
-    """Cap numpy's BLAS at ``threads`` threads here and in child processes, unless the user chose.
+    """Cap numpy's BLAS (here and in child processes) and torch (here) at ``threads`` threads, unless the user chose.
 
     Returns:
         whether the cap was set (False when one of :data:`THREAD_VARIABLES` was already set).
@@ -29,4 +33,7 @@ def limit_blas(threads: int = 1) -> bool:
 
     os.environ["OPENBLAS_NUM_THREADS"] = str(threads)
     threadpool_limits(threads, user_api="blas")
+    import torch
+
+    torch.set_num_threads(threads)
     return True
