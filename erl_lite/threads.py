@@ -18,20 +18,25 @@ from __future__ import annotations
 import os
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+# set beside OPENBLAS_NUM_THREADS when the cap is ours: a process started by one that imported the
+# package (a worker, a notebook kernel under pytest) inherits both, and caps itself again
+MARK = "ERL_LITE_THREADS"
 
 
 def limit_blas(threads: int = 1) -> bool:
     """Cap numpy's BLAS (here and in child processes) and torch (here) at ``threads`` threads, unless the user chose.
 
     Returns:
-        whether the cap was set (False when one of :data:`THREAD_VARIABLES` was already set).
+        whether the cap was set (False when one of :data:`THREAD_VARIABLES` was already set, other
+        than by this function in a parent process).
     """
-    if any(v in os.environ for v in THREAD_VARIABLES):
+    inherited = os.environ.get(MARK) == str(threads) and os.environ.get("OPENBLAS_NUM_THREADS") == str(threads)
+    if not inherited and any(v in os.environ for v in THREAD_VARIABLES):
         return False
     import numpy  # noqa: F401  (threadpoolctl limits the libraries already loaded)
     from threadpoolctl import threadpool_limits
 
-    os.environ["OPENBLAS_NUM_THREADS"] = str(threads)
+    os.environ["OPENBLAS_NUM_THREADS"] = os.environ[MARK] = str(threads)
     threadpool_limits(threads, user_api="blas")
     import torch
 
