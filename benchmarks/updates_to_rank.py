@@ -116,7 +116,8 @@ def measure(distance: int, seed: int, family: str = "snake", per_step: int = 50,
                 seed=seed, wall_s=wall, s_per_update=wall / updates,
                 first_update_at_threshold=int(steps[hit[0]]) if len(hit) else None,
                 update_from_which_it_stays=int(steps[stays[0]]) if stays else None,
-                final_rank=float(ranks[-1]), ranks=ranks.tolist(), updates=steps.tolist())
+                final_rank=float(ranks[-1]), ranks=ranks.tolist(), updates=steps.tolist(),
+                reach=[row["reach"] for row in hist], coverage=[row["coverage"] for row in hist])
 
 
 def main(argv=None) -> None:
