@@ -66,6 +66,21 @@ def test_threads_do_not_change_the_states():
     b.close()
 
 
+def test_walkers_share_one_compiled_model_and_nothing_else():
+    a, b = BatchedPoints(4), BatchedPoints(4)
+    assert a.model is b.model  # compiled once per process (mujoco_maze.body_model)
+    rng = np.random.default_rng(5)
+    steps = [a.continuous(rng.integers(0, 5, size=(4, 2))) for _ in range(50)]
+    for ctrl in steps:  # a steps while b rests, then b takes the same steps: the same states
+        a.step(ctrl)
+    assert not np.array_equal(a.qpos, b.qpos)
+    for ctrl in steps:
+        b.step(ctrl)
+    np.testing.assert_array_equal(a.qpos, b.qpos), np.testing.assert_array_equal(a.qvel, b.qvel)
+    a.init_qpos[:] = 99.0  # a walker's rest pose is its own copy
+    assert not np.array_equal(BatchedPoints(1).init_qpos, a.init_qpos)
+
+
 def test_nonuniform_prior_resets_with_p_reset():
     points, rng = BatchedPoints(200), np.random.default_rng(0)
     away = np.array([1.0, 0.0])

@@ -90,7 +90,7 @@ class BatchedAnts(BatchedMaze):
     def __init__(self, num_ants: int, task: AntMazeTask | None = None, num_threads: int = 1,
                  action_scale: float = 1.0):
         self.task = AntMazeTask() if task is None else task
-        self._setup(make_gym_env(), "ant_env", num_ants, num_threads, action_scale)
+        self._setup(make_gym_env, "ant_env", num_ants, num_threads, action_scale)
 
     @property
     def num_ants(self) -> int:

@@ -271,14 +271,11 @@ class BatchedMaze:
     task: MazeTask
     obs_dim: int
 
-    def _setup(self, gym_env, body: str, num_walkers: int, num_threads: int, action_scale: float = 1.0) -> None:
-        """Take the model, rest pose, frame skip and control range of ``gym_env.unwrapped.<body>``, close
-        ``gym_env`` and make N walkers at s0."""
-        inner = getattr(gym_env.unwrapped, body)
-        self.model, self.frame_skip = inner.model, inner.frame_skip
-        self.init_qpos, self.init_qvel = inner.init_qpos.copy(), inner.init_qvel.copy()
-        self.ctrl_low, self.ctrl_high = inner.action_space.low.astype(float), inner.action_space.high.astype(float)
-        gym_env.close()
+    def _setup(self, make_env, body: str, num_walkers: int, num_threads: int, action_scale: float = 1.0) -> None:
+        """Take the model, rest pose, frame skip and control range of ``make_env().unwrapped.<body>``
+        (:func:`body_model`: compiled once per process) and make N walkers at s0."""
+        self.model, self.frame_skip, qpos, qvel, low, high = body_model(make_env, body)
+        self.init_qpos, self.init_qvel, self.ctrl_low, self.ctrl_high = qpos.copy(), qvel.copy(), low.copy(), high.copy()
         self.datas = [mujoco.MjData(self.model) for _ in range(num_walkers)]
         self._qpos = np.zeros((num_walkers, self.model.nq))
         self._qvel = np.zeros((num_walkers, self.model.nv))
@@ -402,6 +399,27 @@ class BatchedMaze:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+_BODIES: dict = {}
+
+
+def body_model(make_env, body: str) -> tuple:
+    """``(model, frame_skip, init_qpos, init_qvel, ctrl_low, ctrl_high)`` of ``make_env().unwrapped.<body>``.
+
+    Compiled once per process and ``make_env`` (gymnasium-robotics writes and compiles the maze's
+    MJCF on every ``gym.make``, about 0.1 s for the PointMaze): the walkers only read the model
+    (every walker steps its own ``MjData``), so one model serves every batch of walkers. The arrays
+    are the cache's: copy them before changing them.
+    """
+    key = (getattr(make_env, "__module__", ""), getattr(make_env, "__qualname__", repr(make_env)), body)
+    if key not in _BODIES:
+        env = make_env()
+        inner = getattr(env.unwrapped, body)
+        _BODIES[key] = (inner.model, inner.frame_skip, inner.init_qpos.copy(), inner.init_qvel.copy(),
+                        inner.action_space.low.astype(float), inner.action_space.high.astype(float))
+        env.close()
+    return _BODIES[key]
 
 
 def make_gym_maze(env_id: str, **kwargs):

@@ -59,7 +59,7 @@ class BatchedPoints(BatchedMaze):
     def __init__(self, num_points: int, task: PointMazeTask | None = None, num_threads: int = 1,
                  action_scale: float = 1.0):
         self.task = PointMazeTask() if task is None else task
-        self._setup(make_gym_env(), "point_env", num_points, num_threads, action_scale)
+        self._setup(make_gym_env, "point_env", num_points, num_threads, action_scale)
 
     def _step_one(self, d: mujoco.MjData, ctrl: np.ndarray) -> None:
         """``PointEnv.step``: clip the action and the velocity (``set_state``), then step."""
