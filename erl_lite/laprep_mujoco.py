@@ -107,8 +107,9 @@ class MujocoLapRepConfig:
 # Adam steps: measured on seed 0, rank_far_end (Figure 6's rho from the goal end) was 0.981 / 0.989
 # (non-uniform / uniform prior) after 2,000 updates, 0.9975 / 0.9979 after 4,000, 0.9987 / 0.9980 after
 # 10,000 and 0.9987 / 0.9988 after 20,000 (non-uniform: 0.9987 after 40,000); we take 10,000 (about
-# 100 s with the data collection on a loaded 2-core machine). Smoke: every code path in a second.
-LAPREP_MUJOCO_BUDGET = {"smoke": dict(num_batches=2, num_updates=50, log_every=25),
+# 100 s with the data collection on a loaded 2-core machine). Smoke: every code path in a second (8 walkers
+# of 50 steps: the ant's 32 x 500 took 7 s a run to collect).
+LAPREP_MUJOCO_BUDGET = {"smoke": dict(num_batches=2, num_updates=50, log_every=25, num_walkers=8, horizon=50),
                         "book": {}, "paper": {}}
 # The AntMaze: ERL's K for the ant (Appendix B.2) and its Figure 6 grid; 31 x 32 x 500 = 496,000 transitions.
 ENV_SETTINGS = {"pointmaze": {}, "antmaze": dict(horizon=500, num_batches=31, grid_spacing=0.5)}
@@ -116,7 +117,7 @@ ENV_SETTINGS = {"pointmaze": {}, "antmaze": dict(horizon=500, num_batches=31, gr
 
 def laprep_mujoco_preset(budget: str | None = None, prior: str = "nonuniform", seed: int = 0,
                          env: str = "pointmaze", **overrides) -> MujocoLapRepConfig:
-    """The Lap-rep config of ``env`` at ``budget`` (smoke: 2 batches, 50 updates), then ``overrides``."""
+    """The Lap-rep config of ``env`` at ``budget`` (smoke: 2 batches of 8 walks of 50 steps, 50 updates), then ``overrides``."""
     if env not in ENV_SETTINGS:
         raise ValueError(f"env must be one of {', '.join(ENV_SETTINGS)}, got {env!r}")
     size = {**ENV_SETTINGS[env], **LAPREP_MUJOCO_BUDGET[C.get_budget(budget)]}
