@@ -273,7 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--seeds", metavar="A,B,..", default=None,
                        help="ERL on a gridworld: train these seeds together as one batched computation "
-                            "(erl_lite.seeds_together; not bit-identical to one seed at a time, see its docstring), "
+                            "(erl_lite.seeds_together: the run store's trainer, a seed the same bit for bit whatever "
+                            "seeds train beside it; not bit-identical to --seed, see its docstring), "
                             "each into --out/seed-<seed>; replaces --seed")
     train.add_argument("--budget", choices=("smoke", "book", "paper"), default=None,
                        help="training length (default: $ERL_BUDGET, else book)")

@@ -10,6 +10,12 @@ cores better than one run on two threads), or as Ray tasks on a cluster
 (``ERL_EXECUTOR=ray``). The evaluation curves of
 :mod:`erl_lite.evaluate.protocol` go through the same :func:`run_parallel`.
 
+Gridworld ERL runs that differ only in their seed train together, as one batched computation
+(:func:`erl_lite.seeds_together.train_seeds`, :func:`jobs_of`); a run trained alone goes
+through the same trainer, and a seed's result does not depend on the seeds beside it, bit for
+bit, so a stored run is the same whichever call trained it. The other runs (Lap-rep, ALLO,
+the MuJoCo mazes) train one at a time with their own trainers.
+
 Example::
 
     runs = get_runs([spec("erl", "umaze", seed=s) for s in range(3)])
@@ -22,8 +28,8 @@ import platform
 from pathlib import Path
 
 from . import config as C
-from .executors import get_executor, run_parallel  # noqa: F401 (run_parallel: the evaluation imports it from here)
-from .runs import RunStore, load_result, save_result, source_fingerprint
+from .executors import default_processes, get_executor, run_parallel  # noqa: F401 (run_parallel: for the evaluation)
+from .runs import RunStore, config_hash, load_result, save_result, source_fingerprint
 
 METHODS = ("erl", "laprep", "allo")
 PRESETS = {"erl": C.erl_preset, "laprep": C.laprep_preset, "allo": C.allo_preset}
@@ -77,12 +83,23 @@ def train(method: str, cfg, progress: bool = True, checkpoint=None, **kwargs) ->
     return train_laprep(cfg, progress=progress)
 
 
+def together_key(method: str, cfg) -> str | None:
+    """Runs with the same key train together (:func:`erl_lite.seeds_together.train_seeds`): the
+    gridworld ERL configs that are equal but for their seed. None for a run that trains alone."""
+    if method != "erl" or type(cfg) is not C.ERLConfig:
+        return None
+    return config_hash(C.replace(cfg, seed=0))
+
+
 def get_run(method: str, env: str, prior: str = "nonuniform", seed: int = 0, budget: str | None = None,
             progress: bool = True, store: RunStore | None = None, **overrides) -> dict:
     """The result of a run (see :func:`erl_lite.runs.load_result`), trained only if not stored."""
     budget = C.get_budget(budget)
     cfg = make_config(method, env, prior, seed, budget, **overrides)
     store = RunStore() if store is None else store
+    if together_key(method, cfg) is not None:  # the trainer of gridworld ERL runs trained together, for one seed
+        store_together([cfg], [budget], store, progress)
+        return load_result(store.path(cfg, method))
     meta = run_meta(method, budget, cfg)  # before training: a config whose deviations fail, fails now
 
     def run(tmp):
@@ -93,10 +110,59 @@ def get_run(method: str, env: str, prior: str = "nonuniform", seed: int = 0, bud
     return load_result(store.get_or_run(cfg, run, kind=method))
 
 
+def store_together(cfgs: list, budgets: list[str], store: RunStore, progress: bool = True) -> None:
+    """Train the gridworld ERL configs ``cfgs`` (equal but for their seed) together and store each
+    seed's run; seeds the store already has are left out."""
+    from .seeds_together import train_seeds
+
+    todo = [(c, b) for c, b in zip(cfgs, budgets) if not store.has(c, kind="erl")]
+    if not todo:
+        return
+    metas = [run_meta("erl", b, c) for c, b in todo]  # before training: a config whose deviations fail, fails now
+    results = train_seeds([c for c, _ in todo], progress=progress)
+    for (cfg, _), meta, result in zip(todo, metas, results):
+        store.get_or_run(cfg, lambda tmp, r=result, m=meta: save_result(r, tmp, m), kind="erl")
+
+
+# per seed, 3 and 5 seeds together cost the same (0.70 of a run alone, benchmarks/seeds_together.py):
+# more in one job would only take them away from the other workers (on a cluster, one CPU a job)
+MAX_TOGETHER = 5
+
+
+def jobs_of(missing: list[tuple], processes: int) -> list[list[tuple]]:
+    """The missing runs [(spec, cfg)] as training jobs, longest first.
+
+    The runs of one :func:`together_key` form jobs of at most :data:`MAX_TOGETHER` runs (trained
+    together), every other run a job of its own; while there are fewer jobs than ``processes``, the
+    largest job is cut in two, so that every worker has one. A job's cost is taken as its updates x (0.3 + 0.7 x its runs), the cost of
+    seeds trained together (``benchmarks/seeds_together.py``: about 0.7 of a run per seed)."""
+    groups: dict = {}
+    for i, (s, cfg) in enumerate(missing):
+        key = together_key(s["method"], cfg)
+        groups.setdefault(i if key is None else key, []).append((s, cfg))
+    jobs = [g[i:i + MAX_TOGETHER] for g in groups.values() for i in range(0, len(g), MAX_TOGETHER)]
+    while len(jobs) < processes and max(len(j) for j in jobs) > 1:
+        big = max(jobs, key=len)
+        jobs.remove(big)
+        jobs += [big[:(len(big) + 1) // 2], big[(len(big) + 1) // 2:]]
+    cfg_of = lambda job: job[0][1]  # noqa: E731
+    jobs.sort(key=lambda j: (cfg_of(j).num_updates * (0.3 + 0.7 * len(j)),
+                             cfg_of(j).num_walkers * cfg_of(j).horizon), reverse=True)
+    return jobs
+
+
 def _worker(item):
-    s, root = item
-    s = dict(s)
-    get_run(s.pop("method"), s.pop("env"), progress=False, store=RunStore(root), **s)
+    job, root = item
+    store = RunStore(root)
+    if len(job) == 1:
+        s = dict(job[0])
+        get_run(s.pop("method"), s.pop("env"), progress=False, store=store, **s)
+        return True
+    cfgs = []
+    for s in job:
+        s = dict(s)
+        cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))
+    store_together(cfgs, [s["budget"] for s in job], store, progress=False)
     return True
 
 
@@ -117,15 +183,21 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
     for s in specs:
         s = dict(s)
         cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))  # checks every spec first
-    missing = [(s, cfg) for s, cfg in zip(specs, cfgs) if not store.has(cfg, kind=s["method"])]
-    # longest first (by updates, then steps per update), so that the last workers finish together
-    missing.sort(key=lambda m: (m[1].num_updates, m[1].num_walkers * m[1].horizon), reverse=True)
+    missing, seen = [], set()
+    for s, cfg in zip(specs, cfgs):
+        path = store.path(cfg, s["method"])
+        if path not in seen and not store.has(cfg, kind=s["method"]):
+            seen.add(path)
+            missing.append((s, cfg))
     if executor is None:
         if processes is None and all(s.get("budget") == "smoke" for s, _ in missing):
             processes = 1  # smoke runs take less time than starting a worker process
         executor = get_executor(processes=processes)
-    # each worker writes its run into the store; on a cluster the store is storage every worker sees
-    executor.map(_worker, [(s, store.root.absolute()) for s, _ in missing], progress=progress,
+    # one job per group of seeds trained together (longest first, so that the last workers finish
+    # together); each worker writes its runs into the store: on a cluster, storage every worker sees
+    width = getattr(executor, "processes", 1)  # the local executor's processes; one for Ray (a job per group)
+    jobs = jobs_of(missing, default_processes() if width is None else width) if missing else []
+    executor.map(_worker, [([s for s, _ in job], store.root.absolute()) for job in jobs], progress=progress,
                  desc=f"training {len(missing)} runs")
     lost = [s for s, cfg in missing if not store.has(cfg, kind=s["method"])]
     if lost:

@@ -41,7 +41,9 @@ different samples of the same training (U-maze, book settings: seed 0 after 9 up
 seed 1 after 31, seed 2 after 40). At 4000 updates (U-maze, seeds 0-2; the book budget then) both
 trainers end at dynamics rank 0.999 on every seed and meet chapter 6's Figure 3 targets
 (``benchmarks/seeds_together.py --compare``), but their embeddings differ as two seeds'
-would, so the book's stored runs stay on :func:`erl.train`.
+would. The run store trains every gridworld ERL run with this module
+(:func:`erl_lite.experiments.get_runs`: the seeds of one config together; one seed alone through
+:func:`train_seeds` too), so a stored run does not depend on which call trained it.
 
 Cost (``benchmarks/seeds_together.py --updates 200 --seeds 1,3 --rounds 3``, 2 cores shared with
 other jobs, one run, ``results/scaling/seeds_together.json``): per seed, an update with 3 seeds

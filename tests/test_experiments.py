@@ -4,7 +4,8 @@ import re
 import numpy as np
 import pytest
 
-from erl_lite.experiments import get_run, get_runs, make_config, run_id, run_parallel, spec
+from erl_lite.experiments import (MAX_TOGETHER, get_run, get_runs, jobs_of, make_config, run_id, run_parallel, spec,
+                                  together_key)
 from erl_lite.runs import RunStore, load_result, source_fingerprint
 
 
@@ -21,6 +22,43 @@ def test_parallel_runs_come_back_in_the_order_asked_and_equal_serial_ones(tmp_pa
         assert r["config"]["config"]["seed"] == s["seed"]
         serial = get_run(method, env, progress=False, store=RunStore(tmp_path / "serial"), **s)
         assert np.array_equal(r["embedding"], serial["embedding"])
+
+
+def test_seeds_of_one_config_train_together_and_store_what_each_seed_gives_alone(tmp_path):
+    # the store's gridworld ERL runs come from erl_lite.seeds_together: a seed trained in a group of
+    # seeds (one process, or cut across two) is stored bit for bit as the same seed trained alone
+    specs = [spec("erl", "umaze", seed=s, budget="smoke") for s in (0, 1, 2)]
+    together = get_runs(specs, processes=1, progress=False, store=RunStore(tmp_path / "together"))
+    split = get_runs(specs, processes=2, progress=False, store=RunStore(tmp_path / "split"))
+    for s, a, b in zip(specs, together, split):
+        alone = get_run("erl", "umaze", seed=s["seed"], budget="smoke", progress=False,
+                        store=RunStore(tmp_path / f"alone{s['seed']}"))
+        for r in (a, b):
+            assert np.array_equal(r["embedding"], alone["embedding"])
+            assert np.array_equal(r["snapshots"], alone["snapshots"])
+        assert a["config"]["config"]["seed"] == s["seed"]
+    assert not np.array_equal(together[0]["embedding"], together[1]["embedding"])
+
+
+def test_missing_runs_go_in_jobs_of_one_config_and_fill_the_workers():
+    def missing(*specs):
+        return [(s, make_config(**s)) for s in specs]
+
+    seeds = [spec("erl", "umaze", seed=s, budget="smoke") for s in range(7)]
+    other = spec("erl", "umaze", seed=0, budget="smoke", boredom_weight=0.0)
+    lap = spec("laprep", "umaze", seed=0, budget="smoke")
+    jobs = jobs_of(missing(*seeds, other, lap), processes=2)
+    # the seven seeds in jobs of at most MAX_TOGETHER; beta' = 0 and Lap-rep alone
+    assert sorted(len(j) for j in jobs) == [1, 1, 7 - MAX_TOGETHER, MAX_TOGETHER]
+    for job in jobs:
+        assert len({together_key(s["method"], c) for s, c in job}) == 1
+    assert sorted(s["seed"] for j in jobs if len(j) > 1 or j[0][0] in seeds for s, _ in j) == list(range(7))
+    assert together_key("laprep", make_config(**lap)) is None
+    # one group and two workers: cut in two; longest first
+    jobs = jobs_of(missing(*seeds[:3]), processes=2)
+    assert [len(j) for j in jobs] == [2, 1]
+    long = spec("erl", "tmaze", seed=0, budget="smoke", num_updates=50)
+    assert jobs_of(missing(lap, long), processes=1)[0][0][0] is long
 
 
 def test_run_id_names_the_directory_a_run_is_stored_in(tmp_path):
