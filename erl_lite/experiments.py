@@ -10,11 +10,12 @@ cores better than one run on two threads), or as Ray tasks on a cluster
 (``ERL_EXECUTOR=ray``). The evaluation curves of
 :mod:`erl_lite.evaluate.protocol` go through the same :func:`run_parallel`.
 
-Gridworld ERL runs that differ only in their seed train together, as one batched computation
-(:func:`erl_lite.seeds_together.train_seeds`, :func:`jobs_of`); a run trained alone goes
-through the same trainer, and a seed's result does not depend on the seeds beside it, bit for
-bit, so a stored run is the same whichever call trained it. The other runs (Lap-rep, ALLO,
-the MuJoCo mazes) train one at a time with their own trainers.
+Missing runs train in jobs (:func:`jobs_of`). Gridworld ERL runs that differ only in their seed
+train together, as one batched computation (:func:`erl_lite.seeds_together.train_seeds`); a run
+trained alone goes through the same trainer, and a seed's result does not depend on the seeds
+beside it, bit for bit, so a stored run is the same whichever call trained it. Lap-rep and ALLO
+runs of one length and horizon train in one loop (:func:`erl_lite.laprep.fit_together`, each
+run bit for bit what it is alone). The MuJoCo runs train one at a time.
 
 Example::
 
@@ -84,8 +85,11 @@ def train(method: str, cfg, progress: bool = True, checkpoint=None, **kwargs) ->
 
 
 def together_key(method: str, cfg) -> str | None:
-    """Runs with the same key train together (:func:`erl_lite.seeds_together.train_seeds`): the
-    gridworld ERL configs that are equal but for their seed. None for a run that trains alone."""
+    """Runs with the same key train together: the gridworld ERL configs that are equal but for their
+    seed (:func:`erl_lite.seeds_together.train_seeds`), and the Lap-rep and ALLO runs of the same
+    length and horizon (:func:`erl_lite.laprep.fit_together`). None for a run that trains alone."""
+    if method in ("laprep", "allo"):
+        return f"walks-{cfg.num_updates}-{cfg.horizon}"
     if method != "erl" or type(cfg) is not C.ERLConfig:
         return None
     return config_hash(C.replace(cfg, seed=0))
@@ -97,8 +101,8 @@ def get_run(method: str, env: str, prior: str = "nonuniform", seed: int = 0, bud
     budget = C.get_budget(budget)
     cfg = make_config(method, env, prior, seed, budget, **overrides)
     store = RunStore() if store is None else store
-    if together_key(method, cfg) is not None:  # the trainer of gridworld ERL runs trained together, for one seed
-        store_together([cfg], [budget], store, progress)
+    if method == "erl" and together_key(method, cfg) is not None:  # the trainer of gridworld ERL runs
+        store_together([method], [cfg], [budget], store, progress)  # trained together, for one seed
         return load_result(store.path(cfg, method))
     meta = run_meta(method, budget, cfg)  # before training: a config whose deviations fail, fails now
 
@@ -110,22 +114,30 @@ def get_run(method: str, env: str, prior: str = "nonuniform", seed: int = 0, bud
     return load_result(store.get_or_run(cfg, run, kind=method))
 
 
-def store_together(cfgs: list, budgets: list[str], store: RunStore, progress: bool = True) -> None:
-    """Train the gridworld ERL configs ``cfgs`` (equal but for their seed) together and store each
-    seed's run; seeds the store already has are left out."""
-    from .seeds_together import train_seeds
-
-    todo = [(c, b) for c, b in zip(cfgs, budgets) if not store.has(c, kind="erl")]
+def store_together(methods: list[str], cfgs: list, budgets: list[str], store: RunStore,
+                   progress: bool = True) -> None:
+    """Train the runs ``cfgs`` of one :func:`together_key` together and store each; the runs the store
+    already has are left out. Each stored run is the one its config gives alone, bit for bit."""
+    todo = [(m, c, b) for m, c, b in zip(methods, cfgs, budgets) if not store.has(c, kind=m)]
     if not todo:
         return
-    metas = [run_meta("erl", b, c) for c, b in todo]  # before training: a config whose deviations fail, fails now
-    results = train_seeds([c for c, _ in todo], progress=progress)
-    for (cfg, _), meta, result in zip(todo, metas, results):
-        store.get_or_run(cfg, lambda tmp, r=result, m=meta: save_result(r, tmp, m), kind="erl")
+    metas = [run_meta(m, b, c) for m, c, b in todo]  # before training: a config whose deviations fail, fails now
+    if todo[0][0] == "erl":
+        from .seeds_together import train_seeds
+        results = train_seeds([c for _, c, _ in todo], progress=progress)
+    else:
+        from .allo import AlloObjective
+        from .laprep import LapRepObjective, fit_together
+        results = fit_together([c for _, c, _ in todo],
+                               [AlloObjective if m == "allo" else LapRepObjective for m, _, _ in todo],
+                               progress, f"Lap-rep and ALLO, {todo[0][1].env}")
+    for (method, cfg, _), meta, result in zip(todo, metas, results):
+        store.get_or_run(cfg, lambda tmp, r=result, m=meta: save_result(r, tmp, m), kind=method)
 
 
-# per seed, 3 and 5 seeds together cost the same (0.70 of a run alone, benchmarks/seeds_together.py):
-# more in one job would only take them away from the other workers (on a cluster, one CPU a job)
+# per seed, 3 and 5 ERL seeds together cost the same (0.70 of a run alone, benchmarks/seeds_together.py),
+# 5 Lap-rep or ALLO runs 0.7-0.8 (benchmarks/laprep_together.py): more in one job would only take
+# them away from the other workers (on a cluster, one CPU a job)
 MAX_TOGETHER = 5
 
 
@@ -134,8 +146,9 @@ def jobs_of(missing: list[tuple], processes: int) -> list[list[tuple]]:
 
     The runs of one :func:`together_key` form jobs of at most :data:`MAX_TOGETHER` runs (trained
     together), every other run a job of its own; while there are fewer jobs than ``processes``, the
-    largest job is cut in two, so that every worker has one. A job's cost is taken as its updates x (0.3 + 0.7 x its runs), the cost of
-    seeds trained together (``benchmarks/seeds_together.py``: about 0.7 of a run per seed)."""
+    largest job is cut in two, so that every worker has one. A job's cost is taken as its updates
+    x (0.3 + 0.7 x its runs), the cost of runs trained together (``benchmarks/seeds_together.py``,
+    ``benchmarks/laprep_together.py``: about 0.7 of a run alone per run)."""
     groups: dict = {}
     for i, (s, cfg) in enumerate(missing):
         key = together_key(s["method"], cfg)
@@ -162,7 +175,7 @@ def _worker(item):
     for s in job:
         s = dict(s)
         cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))
-    store_together(cfgs, [s["budget"] for s in job], store, progress=False)
+    store_together([s["method"] for s in job], cfgs, [s["budget"] for s in job], store, progress=False)
     return True
 
 

@@ -48,7 +48,7 @@ import torch
 from torch import nn
 
 from .config import LapRepConfig
-from .envs.gridworld import GridWorld
+from .envs.gridworld import GridWorld, random_actions, walk_together
 from .envs.priors import make_prior
 from .losses import laplacian_loss
 from .metrics import dynamics_rank, laplacian_eigenvectors, subspace_alignment
@@ -191,9 +191,16 @@ class RandomWalkData:
 
     def collect(self, rng: np.random.Generator) -> None:
         """Run one batch of N walks of K steps and add it to the buffer."""
+        self.add(self.env.random_walk(self.begin(rng), self.horizon, rng))
+
+    def begin(self, rng: np.random.Generator) -> np.ndarray:
+        """The states [N] the next batch's walks start from (the prior's draws, from the second batch on)."""
         if self.num_batches:
             self.states = self.prior.next_batch(self.states, rng)
-        walks = self.env.random_walk(self.states, self.horizon, rng)  # [N, K+1]
+        return self.states
+
+    def add(self, walks: np.ndarray) -> None:
+        """Add one batch of walks [N, K+1] from :meth:`begin`'s states to the buffer."""
         self.states = walks[:, -1]
         self.num_batches += 1
         self.env_steps += walks.shape[0] * self.horizon
@@ -259,12 +266,24 @@ def train(cfg: LapRepConfig, progress: bool = True) -> dict:
 
 
 def fit_online(cfg, make_objective, progress: bool, desc: str) -> dict:
+    """The training loop of Lap-rep and ALLO for one run: :func:`fit_together` of one."""
+    return fit_together([cfg], [make_objective], progress, desc)[0]
+
+
+def fit_together(cfgs: list, make_objectives: list, progress: bool = True, desc: str | None = None) -> list[dict]:
     """The training loop of Lap-rep and ALLO: collect a batch, one Adam step on the objective's loss.
 
+    R runs train in one loop: every run has its own generators, maze, walkers, network and
+    objective, and draws its random numbers in the order it draws them alone; the walkers of
+    every run step through one loop (:func:`~erl_lite.envs.gridworld.walk_together`), the R
+    losses go through one backward pass (each network's gradient comes from its own loss only)
+    and one Adam (a parameter group per run). So each run's result is the one it has alone, bit
+    for bit (``tests/test_laprep.py``); what is shared is the per-call cost of numpy and torch.
+
     Args:
-        cfg: a :class:`~erl_lite.config.RandomWalkConfig`: a :class:`~erl_lite.config.LapRepConfig`
-            or an :class:`~erl_lite.config.AlloConfig`.
-        make_objective: ``(cfg, env) ->`` an object with ``name``, ``num_outputs``,
+        cfgs: R :class:`~erl_lite.config.RandomWalkConfig` (a :class:`~erl_lite.config.LapRepConfig`
+            or an :class:`~erl_lite.config.AlloConfig` each) with the same ``num_updates`` and ``horizon``.
+        make_objectives: R ``(cfg, env) ->`` an object with ``name``, ``num_outputs``,
             ``postfix`` ({bar label: metric}), ``loss(phi_u, phi_v, phi_x, phi_y)``,
             ``step_scale(update)`` (the factor on Adam's ``cfg.lr`` at that update),
             ``step(scale)`` (after each Adam step), ``embedding(table)`` (the representation
@@ -273,77 +292,102 @@ def fit_online(cfg, make_objective, progress: bool, desc: str) -> dict:
             as :class:`LapRepObjective`.
         desc: the progress bar's label.
     Returns:
-        the result dict of :func:`train`; ``metrics`` holds the last ``evaluate`` and ``final``.
+        R result dicts as :func:`train`'s; ``metrics`` holds the last ``evaluate`` and ``final``.
+        ``wall_s`` is the loop's; ``cpu_s`` is one run's share of this process's CPU seconds.
     """
-    # --- seeding: once, here; generators are passed down
-    rng = np.random.default_rng(cfg.seed)
-    gen = torch.Generator().manual_seed(cfg.seed)
+    if len({(c.num_updates, c.horizon) for c in cfgs}) != 1:
+        raise ValueError("runs that train together need the same num_updates and horizon, got "
+                         + ", ".join(f"{c.env} ({c.num_updates}, K={c.horizon})" for c in cfgs))
+    num_updates, horizon = cfgs[0].num_updates, cfgs[0].horizon
     start_time, start_cpu = time.time(), time.process_time()
-
-    # --- environment, ground truth (in the objective), network and optimizer (Adam)
-    env = _make_grid(cfg.env)
-    objective = make_objective(cfg, env)
-    phi = LapRepNet(env.n_states, objective.num_outputs, cfg.hidden, gen)
-    optimizer = torch.optim.Adam(phi.parameters(), lr=cfg.lr)
-
-    snapshot_updates = np.unique(np.round(
-        np.linspace(0, cfg.num_updates, cfg.num_snapshots + 1)[1:]).astype(np.int64))
-    snapshots, history = [], []
-    data = RandomWalkData(cfg, env, rng)
+    runs = [OnlineRun(cfg, make) for cfg, make in zip(cfgs, make_objectives)]
+    optimizer = torch.optim.Adam([dict(params=r.phi.parameters(), lr=r.cfg.lr) for r in runs])
 
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=cfg.num_updates, desc=desc)
+        bar = tqdm(total=num_updates, desc=desc if len(runs) == 1 else f"{len(runs)} runs: {desc or ''}")
 
-    for update in range(1, cfg.num_updates + 1):
-        # --- collect: N random walks of K steps from the prior's states
-        data.collect(rng)
+    for update in range(1, num_updates + 1):
+        # --- collect: N random walks of K steps from the prior's states, every run's walkers in one loop
+        starts = [r.data.begin(r.rng) for r in runs]
+        actions = [random_actions(len(s), horizon, r.rng) for s, r in zip(starts, runs)]
+        for r, walks in zip(runs, walk_together([r.env for r in runs], starts, actions)):
+            r.data.add(walks)
 
         # --- the objective's loss on lagged pairs (u, v) and independent states (x, y)
-        u, v, x, y = data.sample(cfg.batch_size, cfg.discount, rng)
-        table = phi()  # [n_states, out]
-        idx = torch.from_numpy(np.stack([u, v, x, y]))
-        loss = objective.loss(table[idx[0]], table[idx[1]], table[idx[2]], table[idx[3]])
-        if not torch.isfinite(loss):
-            raise RuntimeError(
-                f"{objective.name} loss is {loss.item()} at update {update} ({cfg.env}, {cfg.prior}, "
-                f"d={cfg.dim}, lr={cfg.lr}): the optimisation diverged; lower lr")
-        scale = objective.step_scale(update)
-        for group in optimizer.param_groups:
-            group["lr"] = cfg.lr * scale
+        losses = [r.loss() for r in runs]
+        for r, loss in zip(runs, losses):
+            if not torch.isfinite(loss):
+                cfg = r.cfg
+                raise RuntimeError(
+                    f"{r.objective.name} loss is {loss.item()} at update {update} ({cfg.env}, {cfg.prior}, "
+                    f"d={cfg.dim}, lr={cfg.lr}): the optimisation diverged; lower lr")
+        scales = [r.objective.step_scale(update) for r in runs]
+        for group, r, scale in zip(optimizer.param_groups, runs, scales):
+            group["lr"] = r.cfg.lr * scale
         optimizer.zero_grad()
-        loss.backward()
+        (losses[0] if len(losses) == 1 else torch.stack(losses).sum()).backward()
         optimizer.step()
-        objective.step(scale)
-
-        # --- logging and snapshots
-        if update % cfg.log_every == 0 or update == cfg.num_updates or update in snapshot_updates:
-            with torch.no_grad():
-                table = phi().numpy().astype(np.float32)
-            if update in snapshot_updates:
-                snapshots.append(objective.embedding(table))
-            if update % cfg.log_every == 0 or update == cfg.num_updates:
-                row = {"update": update, "env_steps": data.env_steps, "loss": float(loss.item()),
-                       **objective.evaluate(table), "wall_s": time.time() - start_time}
-                history.append(row)
-                if bar is not None:
-                    bar.set_postfix(loss=f"{row['loss']:.4f}",
-                                    **{k: f"{row[m]:.3f}" for k, m in objective.postfix.items()})
+        for r, scale, loss in zip(runs, scales, losses):
+            r.objective.step(scale)
+            r.log(update, loss, time.time() - start_time, bar if len(runs) == 1 else None)
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
+    wall, cpu = time.time() - start_time, (time.process_time() - start_cpu) / len(runs)
+    return [r.result(wall, cpu) for r in runs]
 
-    # --- results
-    with torch.no_grad():
-        table = phi().numpy().astype(np.float32)
-    metrics = {**objective.evaluate(table), **objective.final(table), "loss": history[-1]["loss"],
-               "env_steps": data.env_steps, "wall_s": time.time() - start_time,
-               "cpu_s": time.process_time() - start_cpu}
-    return {"embedding": objective.embedding(table), "snapshot_updates": snapshot_updates,
-            "snapshots": np.stack(snapshots).astype(np.float32), "history": history,
-            "metrics": metrics}
+
+class OnlineRun:
+    """One run of :func:`fit_together`: its generators, maze, objective, network, data and logs."""
+
+    def __init__(self, cfg, make_objective):
+        # --- seeding: once, here; generators are passed down
+        self.cfg, self.rng = cfg, np.random.default_rng(cfg.seed)
+        gen = torch.Generator().manual_seed(cfg.seed)
+        # --- environment, ground truth (in the objective), network
+        self.env = _make_grid(cfg.env)
+        self.objective = make_objective(cfg, self.env)
+        self.phi = LapRepNet(self.env.n_states, self.objective.num_outputs, cfg.hidden, gen)
+        self.snapshot_updates = np.unique(np.round(
+            np.linspace(0, cfg.num_updates, cfg.num_snapshots + 1)[1:]).astype(np.int64))
+        self.snapshots, self.history = [], []
+        self.data = RandomWalkData(cfg, self.env, self.rng)
+
+    def loss(self) -> torch.Tensor:
+        """The objective's loss on one batch of pairs from the buffer."""
+        u, v, x, y = self.data.sample(self.cfg.batch_size, self.cfg.discount, self.rng)
+        table = self.phi()  # [n_states, out]
+        idx = torch.from_numpy(np.stack([u, v, x, y]))
+        return self.objective.loss(table[idx[0]], table[idx[1]], table[idx[2]], table[idx[3]])
+
+    def log(self, update: int, loss: torch.Tensor, wall_s: float, bar) -> None:
+        """Logging and snapshots after ``update``."""
+        cfg = self.cfg
+        if update % cfg.log_every == 0 or update == cfg.num_updates or update in self.snapshot_updates:
+            with torch.no_grad():
+                table = self.phi().numpy().astype(np.float32)
+            if update in self.snapshot_updates:
+                self.snapshots.append(self.objective.embedding(table))
+            if update % cfg.log_every == 0 or update == cfg.num_updates:
+                row = {"update": update, "env_steps": self.data.env_steps, "loss": float(loss.item()),
+                       **self.objective.evaluate(table), "wall_s": wall_s}
+                self.history.append(row)
+                if bar is not None:
+                    bar.set_postfix(loss=f"{row['loss']:.4f}",
+                                    **{k: f"{row[m]:.3f}" for k, m in self.objective.postfix.items()})
+
+    def result(self, wall_s: float, cpu_s: float) -> dict:
+        """The run's result dict (:func:`train`)."""
+        with torch.no_grad():
+            table = self.phi().numpy().astype(np.float32)
+        metrics = {**self.objective.evaluate(table), **self.objective.final(table), "loss": self.history[-1]["loss"],
+                   "env_steps": self.data.env_steps, "wall_s": wall_s, "cpu_s": cpu_s}
+        return {"embedding": self.objective.embedding(table), "snapshot_updates": self.snapshot_updates,
+                "snapshots": np.stack(self.snapshots).astype(np.float32), "history": self.history,
+                "metrics": metrics}
 
 
 def _make_grid(name: str) -> GridWorld:

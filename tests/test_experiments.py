@@ -40,6 +40,17 @@ def test_seeds_of_one_config_train_together_and_store_what_each_seed_gives_alone
     assert not np.array_equal(together[0]["embedding"], together[1]["embedding"])
 
 
+def test_laprep_and_allo_runs_stored_together_are_the_runs_trained_alone(tmp_path):
+    specs = [spec("laprep", "umaze", seed=0, budget="smoke"), spec("allo", "umaze", seed=1, budget="smoke", dim=2),
+             spec("laprep", "umaze", prior="uniform", seed=2, budget="smoke", dim=3)]
+    together = get_runs(specs, processes=1, progress=False, store=RunStore(tmp_path / "together"))
+    for s, r in zip(specs, together):
+        s = dict(s)
+        alone = get_run(s.pop("method"), s.pop("env"), progress=False, store=RunStore(tmp_path / "alone"), **s)
+        assert np.array_equal(r["embedding"], alone["embedding"])
+        assert [h["loss"] for h in r["history"]] == [h["loss"] for h in alone["history"]]
+
+
 def test_missing_runs_go_in_jobs_of_one_config_and_fill_the_workers():
     def missing(*specs):
         return [(s, make_config(**s)) for s in specs]
@@ -53,7 +64,11 @@ def test_missing_runs_go_in_jobs_of_one_config_and_fill_the_workers():
     for job in jobs:
         assert len({together_key(s["method"], c) for s, c in job}) == 1
     assert sorted(s["seed"] for j in jobs if len(j) > 1 or j[0][0] in seeds for s, _ in j) == list(range(7))
-    assert together_key("laprep", make_config(**lap)) is None
+    # Lap-rep and ALLO runs of one length and horizon go together, whatever their maze, prior or d
+    allo = spec("allo", "umaze", prior="uniform", seed=3, budget="smoke", dim=2)
+    assert together_key("laprep", make_config(**lap)) == together_key("allo", make_config(**allo))
+    assert together_key("laprep", make_config(**lap)) != together_key("laprep", make_config(**dict(lap, num_updates=9)))
+    assert together_key("erl", make_config(**spec("erl", "pointmaze", budget="smoke"))) is None
     # one group and two workers: cut in two; longest first
     jobs = jobs_of(missing(*seeds[:3]), processes=2)
     assert [len(j) for j in jobs] == [2, 1]

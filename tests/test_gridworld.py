@@ -148,3 +148,18 @@ def test_random_walk_is_deterministic_and_follows_transitions():
     # each step is one of the four transitions
     ok = (env.transitions[a[:, :-1]] == a[:, 1:, None]).any(-1)
     assert ok.all()
+
+
+def test_walkers_of_several_mazes_in_one_loop_take_the_steps_of_each_maze():
+    from erl_lite.envs.gridworld import random_actions, walk_together
+
+    envs = [GridWorld.from_name(m) for m in ("umaze", "fourrooms", "umaze")]
+    rng = np.random.default_rng(0)
+    starts = [rng.integers(0, e.n_states, n) for e, n in zip(envs, (5, 3, 4))]
+    actions = [random_actions(len(s), 30, rng) for s in starts]
+    walks = walk_together(envs, starts, actions)
+    for env, s, a, w in zip(envs, starts, actions, walks):
+        assert w.shape == (len(s), 31) and (w[:, 0] == s).all()
+        # step by step by the maze's own transition table
+        np.testing.assert_array_equal(w[:, 1:], np.stack([
+            env.transitions[w[:, t], a[t]] for t in range(30)], 1))

@@ -38,6 +38,25 @@ def test_same_seed_same_embedding_other_seed_other_embedding():
     assert not np.array_equal(a, c)
 
 
+def test_runs_trained_together_are_the_runs_trained_alone():
+    # Lap-rep and ALLO on two mazes, two priors and two d: one loop, each run the one it is alone, bit for bit
+    from erl_lite.allo import AlloObjective
+    from erl_lite.allo import train as train_allo
+
+    cfgs = [erl.LapRepConfig(prior="nonuniform", **TINY), erl.LapRepConfig(**dict(TINY, env="umaze"), seed=1, dim=3),
+            erl.AlloConfig(**dict(TINY, env="fourrooms"), prior="uniform", seed=2, dim=3, anneal=0.5)]
+    together = laprep.fit_together(cfgs, [laprep.LapRepObjective, laprep.LapRepObjective, AlloObjective], False)
+    for cfg, got in zip(cfgs, together):
+        want = (train_allo if isinstance(cfg, erl.AlloConfig) else train)(cfg, progress=False)
+        np.testing.assert_array_equal(got["embedding"], want["embedding"])
+        np.testing.assert_array_equal(got["snapshots"], want["snapshots"])
+        assert [{k: v for k, v in r.items() if k != "wall_s"} for r in got["history"]] == \
+               [{k: v for k, v in r.items() if k != "wall_s"} for r in want["history"]]
+    assert not np.array_equal(together[0]["embedding"], train(erl.LapRepConfig(seed=1, **TINY), False)["embedding"])
+    with pytest.raises(ValueError, match="same num_updates and horizon"):
+        laprep.fit_together([cfgs[0], erl.LapRepConfig(**dict(TINY, horizon=11))], [laprep.LapRepObjective] * 2)
+
+
 def test_nan_loss_raises(monkeypatch):
     monkeypatch.setattr(laprep, "laplacian_loss", lambda *args: torch.tensor(float("nan"), requires_grad=True))
     with pytest.raises(RuntimeError, match="loss is nan at update 1"):

@@ -169,15 +169,36 @@ class GridWorld:
         The walk is stored time-major and returned as a transposed view; each
         step is one ``np.take`` on the flattened transition table for all N walkers.
         """
-        starts = np.asarray(starts, dtype=np.int64)
-        actions = rng.integers(0, 4, size=(num_steps, len(starts)), dtype=np.int64)
-        traj = np.empty((num_steps + 1, len(starts)), dtype=np.int64)
-        traj[0] = starts
-        for t in range(num_steps):
-            idx = traj[t] * 4
-            idx += actions[t]
-            np.take(self._flat_transitions, idx, out=traj[t + 1])
-        return traj.T
+        return walk_together([self], [starts], [random_actions(len(starts), num_steps, rng)])[0]
+
+
+def random_actions(num_walkers: int, num_steps: int, rng: np.random.Generator) -> np.ndarray:
+    """The uniformly random actions of ``num_walkers`` walkers for ``num_steps`` steps: [num_steps, N] int64."""
+    return rng.integers(0, 4, size=(num_steps, num_walkers), dtype=np.int64)
+
+
+def walk_together(envs: list[GridWorld], starts: list[np.ndarray], actions: list[np.ndarray]) -> list[np.ndarray]:
+    """Walkers of several mazes taking the given actions, in one loop over time.
+
+    Args:
+        envs: R mazes (the same maze may repeat).
+        starts: R arrays [N_r] of start states; actions: R arrays [K, N_r] (the same K).
+    Returns:
+        R walks [N_r, K + 1] (transposed views of one time-major array): each the walk its
+        walkers take alone, since every maze's table is offset into one table of ``sum n_r`` states.
+    """
+    offsets = np.cumsum([0] + [env.n_states for env in envs[:-1]])
+    flat = envs[0]._flat_transitions if len(envs) == 1 else \
+        np.concatenate([env._flat_transitions + off for env, off in zip(envs, offsets)])
+    acts = actions[0] if len(envs) == 1 else np.concatenate(actions, axis=1)
+    traj = np.empty((acts.shape[0] + 1, acts.shape[1]), dtype=np.int64)
+    traj[0] = np.concatenate([np.asarray(s, dtype=np.int64) + off for s, off in zip(starts, offsets)])
+    for t in range(acts.shape[0]):
+        idx = traj[t] * 4
+        idx += acts[t]
+        np.take(flat, idx, out=traj[t + 1])
+    cuts = np.cumsum([len(s) for s in starts])[:-1]
+    return [(part - off).T if off else part.T for part, off in zip(np.split(traj, cuts, axis=1), offsets)]
 
 
 def _parse_rows(layout: str) -> list[str]:
