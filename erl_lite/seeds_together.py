@@ -555,10 +555,14 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
             is_rw[i] = rng.random(N) < cfg.p_rw
 
         # --- the policies at every input (as HierarchicalAgent.policy_tables): the collector samples from them
+        any_skill = not is_rw.all()  # with no skill walker in the batch (p_rw = 1): no pi_low table, no A2C step
         hi_table = pi_hi.activations()  # ([S, n, H] twice, [S, n, |Omega|]): kept for the A2C step
-        low_table = pi_low.activations(omega)  # ([S, n * D, H] twice, [S, n * D, 4]): kept for the A2C step
-        probs_low = softmax(low_table[2].numpy()).reshape(S, n, D, 4)
         probs_hi = softmax(hi_table[2].numpy())
+        if any_skill:
+            low_table = pi_low.activations(omega)  # ([S, n * D, H] twice, [S, n * D, 4]): kept for the A2C step
+            probs_low = softmax(low_table[2].numpy()).reshape(S, n, D, 4)
+        else:  # the random walkers' actions do not read it
+            probs_low = np.full((S, n, D, 4), 0.25)
         clock("tables")
 
         # --- collect (Algorithm 1, lines 4-14): S * N walkers in one time loop
@@ -589,49 +593,52 @@ def train_seeds(cfgs: list[ERLConfig], progress: bool = True, timings: dict | No
 
         # --- A2C with Monte-Carlo returns (Algorithm 1, line 15): masked means over the skill walkers, their
         # gradients by hand (policy_terms, value_terms) and taken through each network by rows_backward
-        with torch.no_grad():
-            # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
-            pairs, counts, inverse = distinct_pairs(states[:, :, :-1] * D + dirs_np.repeat(c, -1), ~is_rw, n * D)
-            u_s, u_delta = pairs // D, omega.index_select(0, (pairs % D).view(-1)).view(*pairs.shape, -1)  # [S, M], [S, M, d]
-            # pi_low's outputs at the pairs are the table's the collector read (the same weights)
-            logits_low, saved_pi_low = rows_forward(pi_low.params(), u_s, u_delta, (*low_table, pairs))  # [S, M, 4]
-            values_low, saved_v_low = rows_forward(v_low.params(), u_s, u_delta)  # [S, M, c]
-            g_low = mc_returns(r_low.reshape(S, N * L, c), 1.0).reshape(S, N * K)
-            w_low = (skill / (num_skill * K).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, K).reshape(S, N * K)
-            at_low = inverse.reshape(S, N * K)
-            v, vl_low, d_values_low = value_terms(values_low, at_low, step_ix.repeat(N).expand(S, -1), w_low, g_low,
-                                                  cfg.value_coef)  # V_low(s_t, delta)[t]
-            pl_low, ent_low, d_logits_low = policy_terms(logits_low, at_low, actions.reshape(S, N * K), w_low,
-                                                         g_low - v, cfg.entropy_low)
-            # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
-            starts, counts_hi, inverse_hi = distinct_pairs(states[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
-            logits_hi, saved_pi_hi = rows_forward(pi_hi.params(), starts, None, (*hi_table, starts))
-            values_hi, saved_v_hi = rows_forward(v_hi.params(), starts, None)  # [S, M_hi, L]
-            w_hi = (skill / (num_skill * L).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, L).reshape(S, N * L)
-            at_hi, g_hi = inverse_hi.reshape(S, N * L), r_hi.reshape(S, N * L)
-            v_h, vl_hi, d_values_hi = value_terms(values_hi, at_hi, skill_ix.repeat(N).expand(S, -1), w_hi, g_hi,
-                                                  cfg.value_coef)  # V_hi(s_k)[k]
-            pl_hi, ent_hi, d_logits_hi = policy_terms(logits_hi, at_hi, dirs.reshape(S, N * L), w_hi, g_hi - v_h,
-                                                      cfg.entropy_hi)
-            loss_agent = (pl_low - cfg.entropy_low * ent_low + cfg.value_coef * vl_low
-                          + pl_hi - cfg.entropy_hi * ent_hi + cfg.value_coef * vl_hi)  # [S]
-        check_finite_seeds(loss_agent, "A2C", update, cfgs)
-        no_skills = [i for i in range(S) if num_skill[i] == 0]  # erl.train takes no A2C step for these
-        kept = [[(p, p.detach()[i].clone(), {k: t[i].clone() for k, t in opt_agent.state[p].items()
-                                            if torch.is_tensor(t) and t.dim()}) for p in opt_agent.state]
-                for i in no_skills]
-        clock("a2c loss")
-        with torch.no_grad():  # seed i's weights get the gradient of seed i's loss only
-            for net, saved, grad, rows_of in ((pi_low, saved_pi_low, d_logits_low, counts),
-                                              (v_low, saved_v_low, d_values_low, counts),
-                                              (pi_hi, saved_pi_hi, d_logits_hi, counts_hi),
-                                              (v_hi, saved_v_hi, d_values_hi, counts_hi)):
-                for param, g in zip(net.params(), rows_backward(saved, grad, rows_of)):
-                    param.grad = g
-        clock("a2c backward")
-        opt_agent.step()
-        restore(kept, no_skills, opt_agent)
-        clock("a2c step")
+        # (none when no seed has a skill walker in the batch: every seed's step would be undone by restore)
+        if any_skill:
+            with torch.no_grad():
+                # pi_low and V_low on each seed's distinct (state, direction) pairs of its skill steps
+                pairs, counts, inverse = distinct_pairs(states[:, :, :-1] * D + dirs_np.repeat(c, -1), ~is_rw, n * D)
+                u_s = pairs // D  # [S, M]
+                u_delta = omega.index_select(0, (pairs % D).view(-1)).view(*pairs.shape, -1)  # [S, M, d]
+                # pi_low's outputs at the pairs are the table's the collector read (the same weights)
+                logits_low, saved_pi_low = rows_forward(pi_low.params(), u_s, u_delta, (*low_table, pairs))  # [S, M, 4]
+                values_low, saved_v_low = rows_forward(v_low.params(), u_s, u_delta)  # [S, M, c]
+                g_low = mc_returns(r_low.reshape(S, N * L, c), 1.0).reshape(S, N * K)
+                w_low = (skill / (num_skill * K).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, K).reshape(S, N * K)
+                at_low = inverse.reshape(S, N * K)
+                v, vl_low, d_values_low = value_terms(values_low, at_low, step_ix.repeat(N).expand(S, -1), w_low, g_low,
+                                                      cfg.value_coef)  # V_low(s_t, delta)[t]
+                pl_low, ent_low, d_logits_low = policy_terms(logits_low, at_low, actions.reshape(S, N * K), w_low,
+                                                             g_low - v, cfg.entropy_low)
+                # pi_hi and V_hi on each seed's distinct states where a skill started (pi_hi's read from its table)
+                starts, counts_hi, inverse_hi = distinct_pairs(states[:, :, :-1:c], ~is_rw, n)  # [S, M_hi], [S, N, L]
+                logits_hi, saved_pi_hi = rows_forward(pi_hi.params(), starts, None, (*hi_table, starts))
+                values_hi, saved_v_hi = rows_forward(v_hi.params(), starts, None)  # [S, M_hi, L]
+                w_hi = (skill / (num_skill * L).clamp(min=1)[:, None])[:, :, None].expand(-1, -1, L).reshape(S, N * L)
+                at_hi, g_hi = inverse_hi.reshape(S, N * L), r_hi.reshape(S, N * L)
+                v_h, vl_hi, d_values_hi = value_terms(values_hi, at_hi, skill_ix.repeat(N).expand(S, -1), w_hi, g_hi,
+                                                      cfg.value_coef)  # V_hi(s_k)[k]
+                pl_hi, ent_hi, d_logits_hi = policy_terms(logits_hi, at_hi, dirs.reshape(S, N * L), w_hi, g_hi - v_h,
+                                                          cfg.entropy_hi)
+                loss_agent = (pl_low - cfg.entropy_low * ent_low + cfg.value_coef * vl_low
+                              + pl_hi - cfg.entropy_hi * ent_hi + cfg.value_coef * vl_hi)  # [S]
+            check_finite_seeds(loss_agent, "A2C", update, cfgs)
+            no_skills = [i for i in range(S) if num_skill[i] == 0]  # erl.train takes no A2C step for these
+            kept = [[(p, p.detach()[i].clone(), {k: t[i].clone() for k, t in opt_agent.state[p].items()
+                                                if torch.is_tensor(t) and t.dim()}) for p in opt_agent.state]
+                    for i in no_skills]
+            clock("a2c loss")
+            with torch.no_grad():  # seed i's weights get the gradient of seed i's loss only
+                for net, saved, grad, rows_of in ((pi_low, saved_pi_low, d_logits_low, counts),
+                                                  (v_low, saved_v_low, d_values_low, counts),
+                                                  (pi_hi, saved_pi_hi, d_logits_hi, counts_hi),
+                                                  (v_hi, saved_v_hi, d_values_hi, counts_hi)):
+                    for param, g in zip(net.params(), rows_backward(saved, grad, rows_of)):
+                        param.grad = g
+            clock("a2c backward")
+            opt_agent.step()
+            restore(kept, no_skills, opt_agent)
+            clock("a2c step")
 
         # --- representation, eq. (6) on D_mu and D_s (Algorithm 1, line 16)
         # a skill trajectory's steps are c consecutive steps of its walk, (u, v) one step of a random walk
