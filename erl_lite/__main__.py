@@ -66,7 +66,8 @@ def cmd_train(args) -> int:
 
     An ERL run checkpoints into ``--out`` (``checkpoint.pt``) and writes its files there at every
     checkpoint, so an interrupted run shows where it got to; the same command resumes it.
-    ``provenance.json`` records every segment (command, commit, machine, wall time, updates).
+    ``provenance.json`` records every segment (command, commit, machine, wall time, updates); a Lap-rep or
+    ALLO run has one.
     """
     import json
     import time
@@ -146,31 +147,31 @@ def cmd_train(args) -> int:
         raise
     result["metrics"] = {**result["metrics"], "wall_s": result["metrics"].get("wall_s", time.perf_counter() - t0)}
     save_result(result, out, meta)
-    if args.method == "erl":
-        write_json(prov_path, provenance("finished", cfg.num_updates))
+    write_json(prov_path, provenance("finished", cfg.num_updates))
     print(json.dumps({k: v for k, v in result["metrics"].items() if not isinstance(v, (list, dict))}))
     print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))} to {out}")
     return 0
 
 
 def train_seeds_together(args, cfg, budget: str, out) -> int:
-    """``train --seeds A,B,..``: the seeds of ``cfg`` trained together (:func:`erl_lite.seeds_together.train_seeds`),
+    """``train --seeds A,B,..``: the seeds of ``cfg`` trained together (:func:`erl_lite.experiments.train_together`:
+    ERL by :func:`erl_lite.seeds_together.train_seeds`, Lap-rep and ALLO by :func:`erl_lite.laprep.fit_together`),
     each seed's five files (and its ``provenance.json``) written into ``--out/seed-<seed>``. No checkpoints."""
     import json
     import time
     from datetime import datetime, timezone
 
     from . import config as C
-    from .experiments import run_meta
+    from .experiments import run_meta, train_together
     from .runs import save_result, write_json
-    from .seeds_together import train_seeds
 
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
         raise ValueError(f"--seeds takes comma-separated integers, got {args.seeds!r}") from None
-    if args.method != "erl" or type(cfg) is not C.ERLConfig:
-        raise ValueError("--seeds trains ERL on a gridworld (--method erl, --env umaze|tmaze|fourrooms or --layout)")
+    if cfg.env in C.MUJOCO_ENVS:
+        raise ValueError("--seeds trains on a gridworld (--env umaze|tmaze|fourrooms or --layout); "
+                         f"{cfg.env} trains one seed at a time (--seed)")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds has a seed twice: {args.seeds}")
     cfgs = [C.replace(cfg, seed=s) for s in seeds]
@@ -179,14 +180,14 @@ def train_seeds_together(args, cfg, budget: str, out) -> int:
     commit, dirty = git_commit()
     started = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     t0 = time.perf_counter()
-    results = train_seeds(cfgs, progress=not args.quiet)
+    results = train_together([args.method] * len(cfgs), cfgs, progress=not args.quiet)
     for s, result, meta in zip(seeds, results, metas):
         save_result(result, out / f"seed-{s}", meta)
         write_json(out / f"seed-{s}" / "provenance.json", dict(
             segments=[dict(command=command, git_commit=commit, uncommitted_package_changes=dirty, started_utc=started,
                            machine=machine(), threads=1, updates_from=0, updates_to=cfg.num_updates,
                            wall_s=time.perf_counter() - t0, status="finished",
-                           trainer=f"erl_lite.seeds_together.train_seeds, seeds {seeds} together")],
+                           trainer=f"erl_lite.experiments.train_together, seeds {seeds} together")],
             num_updates=cfg.num_updates))
         print(json.dumps({"seed": s, **{k: v for k, v in result["metrics"].items()
                                         if not isinstance(v, (list, dict))}}))
@@ -272,10 +273,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--prior", choices=("nonuniform", "uniform"), default="nonuniform")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--seeds", metavar="A,B,..", default=None,
-                       help="ERL on a gridworld: train these seeds together as one batched computation "
-                            "(erl_lite.seeds_together: the run store's trainer, a seed the same bit for bit whatever "
-                            "seeds train beside it; not bit-identical to --seed, see its docstring), "
-                            "each into --out/seed-<seed>; replaces --seed")
+                       help="a gridworld: train these seeds together, as the run store does (ERL: one batched "
+                            "computation, erl_lite.seeds_together, not bit-identical to --seed, see its docstring; "
+                            "Lap-rep and ALLO: one loop, erl_lite.laprep.fit_together, bit-identical to --seed); a "
+                            "seed's result is the same bit for bit whatever seeds train beside it; each into "
+                            "--out/seed-<seed>; replaces --seed")
     train.add_argument("--budget", choices=("smoke", "book", "paper"), default=None,
                        help="training length (default: $ERL_BUDGET, else book)")
     train.add_argument("--set", action="append", metavar="KEY=VALUE",

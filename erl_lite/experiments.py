@@ -114,6 +114,23 @@ def get_run(method: str, env: str, prior: str = "nonuniform", seed: int = 0, bud
     return load_result(store.get_or_run(cfg, run, kind=method))
 
 
+def train_together(methods: list[str], cfgs: list, progress: bool = True) -> list[dict]:
+    """The results of runs of one :func:`together_key`, trained together, in order: each the one its
+    config gives alone, bit for bit (:func:`erl_lite.seeds_together.train_seeds` for ERL,
+    :func:`erl_lite.laprep.fit_together` for Lap-rep and ALLO)."""
+    if len({together_key(m, c) for m, c in zip(methods, cfgs)} | {None}) != 2:
+        raise ValueError("runs that train together need one together_key: gridworld ERL configs equal but for "
+                         "their seed, or Lap-rep and ALLO runs of one num_updates and horizon")
+    if methods[0] == "erl":
+        from .seeds_together import train_seeds
+        return train_seeds(cfgs, progress=progress)
+    from .allo import AlloObjective
+    from .laprep import LapRepObjective, fit_together
+    names = sorted({"Lap-rep" if m == "laprep" else "ALLO" for m in methods})
+    return fit_together(cfgs, [AlloObjective if m == "allo" else LapRepObjective for m in methods],
+                        progress, f"{' and '.join(names)}, {', '.join(sorted({Path(c.env).stem for c in cfgs}))}")
+
+
 def store_together(methods: list[str], cfgs: list, budgets: list[str], store: RunStore,
                    progress: bool = True) -> None:
     """Train the runs ``cfgs`` of one :func:`together_key` together and store each; the runs the store
@@ -122,15 +139,7 @@ def store_together(methods: list[str], cfgs: list, budgets: list[str], store: Ru
     if not todo:
         return
     metas = [run_meta(m, b, c) for m, c, b in todo]  # before training: a config whose deviations fail, fails now
-    if todo[0][0] == "erl":
-        from .seeds_together import train_seeds
-        results = train_seeds([c for _, c, _ in todo], progress=progress)
-    else:
-        from .allo import AlloObjective
-        from .laprep import LapRepObjective, fit_together
-        results = fit_together([c for _, c, _ in todo],
-                               [AlloObjective if m == "allo" else LapRepObjective for m, _, _ in todo],
-                               progress, f"Lap-rep and ALLO, {todo[0][1].env}")
+    results = train_together([m for m, _, _ in todo], [c for _, c, _ in todo], progress)
     for (method, cfg, _), meta, result in zip(todo, metas, results):
         store.get_or_run(cfg, lambda tmp, r=result, m=meta: save_result(r, tmp, m), kind=method)
 
@@ -246,6 +255,16 @@ def stored_run(name: str) -> dict | None:
     result = load_result(root / name)
     if (root / name / "provenance.json").is_file():
         result["provenance"] = json.loads((root / name / "provenance.json").read_text())
+    return result
+
+
+def committed_run(name: str, method: str, cfg) -> dict | None:
+    """The committed run ``results/<name>`` if it is a ``method`` run of exactly ``cfg`` (its
+    ``config.json``), else None: a change of the preset, the budget or an override is never
+    answered by a stored run of another config."""
+    result = stored_run(name)
+    if result is None or result["config"].get("method") != method or result["config"].get("config") != C.to_dict(cfg):
+        return None
     return result
 
 

@@ -290,6 +290,33 @@ def test_curves_of_a_representation_of_ones_own(tmp_path):
     assert not np.array_equal(longer["embedding"], book["embedding"])
 
 
+def test_a_committed_representation_is_read_only_where_its_config_is_the_specs(tmp_path, monkeypatch):
+    from erl_lite import experiments
+    from erl_lite.__main__ import main
+
+    results = tmp_path / "results"
+    monkeypatch.setattr(experiments, "results_dir", lambda: results)
+    assert main(["train", "--method", "laprep", "--env", "tmaze", "--budget", "smoke", "--set", "num_updates=8",
+                 "--seeds", "0", "--out", str(results / "long" / "tmaze"), "--quiet"]) == 0
+    committed = np.load(results / "long" / "tmaze" / "seed-0" / "embedding.npy")
+    store = RunStore(tmp_path / "store")
+    kwargs = dict(envs=("tmaze",), seeds=(0, 1), budget="smoke", progress=False, store=store)
+    rep = dict(method="laprep", prior="nonuniform", num_updates=8, stored="long/{env}/seed-{seed}")
+    curves = protocol.get_curves("lfa", representations={"long": rep}, **kwargs)["tmaze", "long"]
+    # seed 0 is read from results/ (nothing trained into the store), seed 1 is not committed: trained
+    assert curves[0]["config"].representation.startswith("results/long/tmaze/seed-0@")
+    np.testing.assert_array_equal(curves[0]["embedding"], committed)
+    trained = [p.name for p in store.root.iterdir() if p.name.startswith("laprep-")]
+    assert trained == [curves[1]["config"].representation]
+    # another config (here the length) is never answered by the committed run
+    other = protocol.get_curves("lfa", representations={"long": dict(rep, num_updates=12)}, **kwargs)
+    assert not any(c["config"].representation.startswith("results/") for c in other["tmaze", "long"])
+    # the same run trained through the store is the committed one, bit for bit
+    np.testing.assert_array_equal(
+        protocol.get_curves("lfa", representations={"long": dict(rep, stored=None)},
+                            **kwargs)["tmaze", "long"][0]["embedding"], committed)
+
+
 def test_compare_verdicts():
     curves = {("m", "a"): [{"return": np.array([1.0, 1.0])}, {"return": np.array([0.9, 0.9])}],
               ("m", "b"): [{"return": np.array([0.2, 0.2])}, {"return": np.array([0.3, 0.3])}]}

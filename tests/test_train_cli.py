@@ -14,8 +14,9 @@ def test_smoke_run_writes_every_file(method, tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "--method", method, "--env", "tmaze", "--budget", "smoke",
                  "--seed", "1", "--set", "dim=3", "--out", str(out), "--quiet"]) == 0
-    extra = ["provenance.json"] if method == "erl" else []  # ERL runs checkpoint, so they record segments
-    assert sorted(p.name for p in out.iterdir()) == sorted([*RESULT_FILES, *extra])
+    assert sorted(p.name for p in out.iterdir()) == sorted([*RESULT_FILES, "provenance.json"])
+    segments = json.loads((out / "provenance.json").read_text())["segments"]
+    assert [(s["updates_from"], s["updates_to"], s["status"]) for s in segments] == [(0, 4, "finished")]
     env = GridWorld.from_name("tmaze")
     result = load_result(out)
     emb = np.load(out / "embedding.npy")
@@ -109,3 +110,19 @@ def test_a_run_that_fails_before_its_first_checkpoint_leaves_no_directory(tmp_pa
     with pytest.raises(RuntimeError, match="trainer broke"):
         main(["train", "--env", "umaze", "--budget", "smoke", "--out", str(out), "--quiet"])
     assert out.is_dir() and not any(out.iterdir())
+
+
+@pytest.mark.parametrize("method", ["laprep", "allo"])
+def test_seeds_together_give_each_seed_its_run_alone(method, tmp_path):
+    together, alone = tmp_path / "together", tmp_path / "alone"
+    assert main(["train", "--method", method, "--env", "umaze", "--budget", "smoke", "--seeds", "2,0",
+                 "--out", str(together), "--quiet"]) == 0
+    assert sorted(p.name for p in together.iterdir()) == ["seed-0", "seed-2"]
+    assert main(["train", "--method", method, "--env", "umaze", "--budget", "smoke", "--seed", "0",
+                 "--out", str(alone), "--quiet"]) == 0
+    a, b = load_result(together / "seed-0"), load_result(alone)
+    np.testing.assert_array_equal(a["embedding"], b["embedding"])
+    np.testing.assert_array_equal(a["snapshots"], b["snapshots"])
+    assert a["config"]["config"] == b["config"]["config"]
+    prov = json.loads((together / "seed-2" / "provenance.json").read_text())["segments"][0]
+    assert prov["status"] == "finished" and "seeds [2, 0] together" in prov["trainer"]

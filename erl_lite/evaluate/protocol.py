@@ -33,6 +33,7 @@ Example::
 """
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -40,7 +41,7 @@ import numpy as np
 import torch
 
 from .. import config as C
-from ..experiments import get_runs, run_id, run_parallel, spec
+from ..experiments import committed_run, get_runs, make_config, run_id, run_parallel, spec
 from ..envs.gridworld import GridWorld
 from ..runs import RunStore, write_json
 from .control import DeepAgent
@@ -162,6 +163,23 @@ def batches_of(items: list[tuple], processes: int | None = None) -> list[tuple]:
     return out
 
 
+def committed_stored(pattern: str | None, env: str, seed: int, s: dict) -> tuple[str, np.ndarray] | None:
+    """The committed run ``results/<pattern>`` (``{env}`` and ``{seed}`` filled in) of the run ``s``
+    (a :func:`~erl_lite.experiments.spec`), as (its id, its embedding), or None if there is none
+    with ``s``'s config (:func:`~erl_lite.experiments.committed_run`). The id names the run and the
+    embedding's bytes, so that a committed run trained again gets new curves."""
+    if pattern is None:
+        return None
+    name = pattern.format(env=env, seed=seed)
+    s = dict(s)
+    method = s.pop("method")
+    run = committed_run(name, method, make_config(method, s.pop("env"), **s))
+    if run is None:
+        return None
+    emb = run["embedding"]
+    return f"results/{name}@{hashlib.sha256(emb.tobytes()).hexdigest()[:16]}", emb
+
+
 def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), seeds=None,
                budget: str | None = None, processes: int | None = None, progress: bool = True,
                store: RunStore | None = None, **overrides) -> dict:
@@ -175,7 +193,9 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
         agent: ``lfa`` (Figure 4) or ``control`` (Figure 5).
         representations: names of :data:`REPRESENTATIONS`, or a dict {name: spec arguments} of
             representations of one's own (e.g. ``{"laprep-long": dict(method="laprep",
-            prior="nonuniform", num_updates=8000)}``).
+            prior="nonuniform", num_updates=8000)}``). A ``stored`` argument (e.g.
+            ``"laprep_long/{env}/seed-{seed}"``) reads each run from ``results/`` where the
+            committed run has the spec's config (:func:`committed_stored`), and trains the rest.
         seeds: seeds of both the representation and the agent (default: the budget's, 2 at smoke, 5 otherwise).
         overrides: EvalConfig fields (e.g. ``num_batches=50``, ``start="s0"``).
     Returns:
@@ -190,12 +210,17 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     reps = (dict(representations) if isinstance(representations, dict)
             else {r: REPRESENTATIONS[r] for r in representations})
     keys = [(e, r, s) for e in envs for r in reps for s in seeds]
-    specs = [spec(env=e, seed=s, budget=budget, **reps[r]) for e, r, s in keys]
-    runs = get_runs(specs, processes=processes, progress=progress, store=store)
+    specs = [spec(env=e, seed=s, budget=budget, **{k: v for k, v in reps[r].items() if k != "stored"})
+             for e, r, s in keys]
+    # a representation with "stored" is read from results/ where the committed run has the spec's config
+    committed = [committed_stored(reps[r].get("stored"), e, s, sp) for (e, r, s), sp in zip(keys, specs)]
+    trained = iter(get_runs([sp for sp, c in zip(specs, committed) if c is None], processes=processes,
+                            progress=progress, store=store))
     items = []
-    for (e, r, s), sp, run in zip(keys, specs, runs):
-        cfg = eval_preset(agent, e, budget, representation=run_id(sp, store), seed=s, **overrides)
-        items.append((cfg, run["embedding"]))
+    for (e, r, s), sp, c in zip(keys, specs, committed):
+        name, emb = c if c is not None else (run_id(sp, store), next(trained)["embedding"])
+        cfg = eval_preset(agent, e, budget, representation=name, seed=s, **overrides)
+        items.append((cfg, emb))
     missing = [(cfg, emb) for cfg, emb in items if not store.has(cfg, kind=f"eval-{agent}")]
     run_parallel(store_curves_job, [(cfgs, embs, store.root) for cfgs, embs in batches_of(missing, processes)], processes,
                  progress, desc=f"{agent}: {len(missing)} evaluation runs")
