@@ -180,8 +180,11 @@ class RunStore:
                 write_json(tmp / "config.json", to_dict(cfg))
             write_json(tmp / COMPLETE, {"version": __version__, "source": source_fingerprint(),
                                         "files": _manifest(tmp)})
-            if final.exists():  # an incomplete leftover: replace it
-                shutil.rmtree(final)
+            if final.exists():
+                if self.has(cfg, kind):  # another process finished the same run meanwhile: keep its
+                    shutil.rmtree(tmp, ignore_errors=True)
+                    return final
+                shutil.rmtree(final)  # an incomplete leftover: replace it
             try:
                 os.replace(tmp, final)
             except OSError:  # another process finished the same run first
