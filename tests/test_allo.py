@@ -215,11 +215,11 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     assert err.strip() == "error: dual_lr must be >= 0, got -1.0" and not (tmp_path / "bad").exists()
 
 
-def test_cli_writes_the_five_files(tmp_path, capsys):
+def test_cli_writes_the_five_files_and_provenance(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "--method", "allo", "--env", "tmaze", "--budget", "smoke", "--prior", "uniform",
                  "--set", "dim=3", "--quiet", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == sorted(erl.runs.RESULT_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*erl.runs.RESULT_FILES, "provenance.json"])
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["method"] == "allo" and cfg["config"]["type"] == "AlloConfig" and cfg["config"]["dim"] == 3
     assert np.load(out / "embedding.npy").shape == (erl.GridWorld.from_name("tmaze").n_states, 3)
