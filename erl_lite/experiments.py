@@ -52,11 +52,21 @@ def spec(method: str, env: str, prior: str = "nonuniform", seed: int = 0,
     return dict(method=method, env=env, prior=prior, seed=seed, budget=C.get_budget(budget), **overrides)
 
 
+def config_of(s: dict):
+    """The resolved config of the run a :func:`spec` names (:func:`make_config` of its arguments)."""
+    s = dict(s)
+    return make_config(s.pop("method"), s.pop("env"), **s)
+
+
+def run_of(s: dict, store: RunStore, progress: bool = False) -> dict:
+    """:func:`get_run` of the run a :func:`spec` names."""
+    s = dict(s)
+    return get_run(s.pop("method"), s.pop("env"), progress=progress, store=store, **s)
+
+
 def run_id(s: dict, store: RunStore | None = None) -> str:
     """The run-store id (the directory name, e.g. ``erl-<hash>``) of the run a :func:`spec` names."""
-    s = dict(s)
-    method = s.pop("method")
-    return (RunStore() if store is None else store).path(make_config(method, s.pop("env"), **s), method).name
+    return (RunStore() if store is None else store).path(config_of(s), s["method"]).name
 
 
 def run_meta(method: str, budget: str, cfg, command: str | None = None) -> dict:
@@ -177,14 +187,10 @@ def _worker(item):
     job, root = item
     store = RunStore(root)
     if len(job) == 1:
-        s = dict(job[0])
-        get_run(s.pop("method"), s.pop("env"), progress=False, store=store, **s)
+        run_of(job[0], store)
         return True
-    cfgs = []
-    for s in job:
-        s = dict(s)
-        cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))
-    store_together([s["method"] for s in job], cfgs, [s["budget"] for s in job], store, progress=False)
+    store_together([s["method"] for s in job], [config_of(s) for s in job], [s["budget"] for s in job], store,
+                   progress=False)
     return True
 
 
@@ -201,10 +207,7 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
             :func:`erl_lite.executors.get_executor`: ``$ERL_EXECUTOR``, else local processes.
     """
     store = RunStore() if store is None else store
-    cfgs = []
-    for s in specs:
-        s = dict(s)
-        cfgs.append(make_config(s.pop("method"), s.pop("env"), **s))  # checks every spec first
+    cfgs = [config_of(s) for s in specs]  # checks every spec first
     missing, seen = [], set()
     for s, cfg in zip(specs, cfgs):
         path = store.path(cfg, s["method"])
@@ -226,11 +229,7 @@ def get_runs(specs: list[dict], processes: int | None = None, progress: bool = T
         raise RuntimeError(f"{len(lost)} of {len(missing)} runs trained by the {executor.name} executor are not in "
                            f"the run store {store.root.absolute()}: $ERL_RUN_DIR must be storage that every worker "
                            f"sees under the same path, with the same erl_lite source on every worker as in this process")
-    out = []
-    for s in specs:
-        s = dict(s)
-        out.append(get_run(s.pop("method"), s.pop("env"), progress=False, store=store, **s))
-    return out
+    return [run_of(s, store) for s in specs]
 
 
 # the long AntMaze run the continuous-control chapter shows: Algorithm 1 with PPO for pi_low (the A2C-MC one,

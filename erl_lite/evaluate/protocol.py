@@ -41,7 +41,7 @@ import numpy as np
 import torch
 
 from .. import config as C
-from ..experiments import committed_run, get_runs, make_config, run_id, run_parallel, spec
+from ..experiments import committed_run, config_of, get_runs, run_id, run_parallel, spec
 from ..envs.gridworld import GridWorld
 from ..runs import RunStore, write_json
 from .control import DeepAgent
@@ -171,9 +171,7 @@ def committed_stored(pattern: str | None, env: str, seed: int, s: dict) -> tuple
     if pattern is None:
         return None
     name = pattern.format(env=env, seed=seed)
-    s = dict(s)
-    method = s.pop("method")
-    run = committed_run(name, method, make_config(method, s.pop("env"), **s))
+    run = committed_run(name, s["method"], config_of(s))
     if run is None:
         return None
     emb = run["embedding"]
