@@ -330,19 +330,23 @@ def erl_preset(env: str = "umaze", budget: str | None = None, **overrides) -> ER
     if env in MUJOCO_ENVS:
         return mujoco_preset(env, budget, **overrides)
     budget = get_budget(budget)
-    base = _paper_maze_preset(env)
+    furthest = None if env in MAZE_PRESETS else _furthest(env)  # a layout file's size sets its defaults
+    base = _paper_maze_preset(env, furthest)
     updates = BUDGET_UPDATES_BY_MAZE.get(budget, {}).get(env, BUDGET_UPDATES[budget])
-    if env not in MAZE_PRESETS and budget != "smoke":
-        updates = max(updates, LAYOUT_UPDATES_PER_STEP * _furthest(env))
+    if furthest is not None and budget != "smoke":
+        updates = max(updates, LAYOUT_UPDATES_PER_STEP * furthest)
     base.update(env=env, num_updates=updates, horizon=HORIZON_FACTOR * base["horizon"])
     if budget == "smoke":
         base.update(SMOKE_LOGGING)
     return replace(ERLConfig(**base), **overrides)
 
 
-def _paper_maze_preset(env: str) -> dict:
-    """Appendix B.1.1's p_reset, p_rw, K, c, N for a built-in maze, else :func:`layout_preset`."""
-    return dict(MAZE_PRESETS[env]) if env in MAZE_PRESETS else layout_preset(_furthest(env))
+def _paper_maze_preset(env: str, furthest: int | None = None) -> dict:
+    """Appendix B.1.1's p_reset, p_rw, K, c, N for a built-in maze, else :func:`layout_preset` of the
+    layout's furthest BFS distance from s0 (``furthest``, computed here if not given)."""
+    if env in MAZE_PRESETS:
+        return dict(MAZE_PRESETS[env])
+    return layout_preset(_furthest(env) if furthest is None else furthest)
 
 
 def replace(cfg, **overrides):
