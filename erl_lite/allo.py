@@ -117,8 +117,9 @@ class AlloObjective:
         self.cfg, self.env, self.num_outputs = cfg, env, cfg.dim + 1
         # every non-constant eigenpair, so that a degenerate eigenspace is never cut at d
         self.values, self.vectors = laplacian_eigenvectors(env, env.n_states - 1)
-        self.exact = lagged_eigenvalues(np.concatenate([[0.0], self.values[:cfg.dim]]),
-                                        lag_weights(cfg.horizon, cfg.discount))  # [d+1]
+        weights = lag_weights(cfg.horizon, cfg.discount)
+        self.exact = lagged_eigenvalues(np.concatenate([[0.0], self.values[:cfg.dim]]), weights)  # [d+1]
+        self.lagged = lagged_eigenvalues(self.values, weights)  # [n_states - 1]: every non-constant one
         self.duals = torch.zeros(self.num_outputs, self.num_outputs)
         self.barrier = float(cfg.barrier)
         self.quadratic = None  # moving average of the quadratic errors, [d+1, d+1]
@@ -156,21 +157,35 @@ class AlloObjective:
         """ALLO's eigenvalue estimates ``-beta_ii / 2`` [d+1], the constant one's first."""
         return -0.5 * torch.diagonal(self.duals).numpy().astype(np.float64)
 
+    def rayleigh_quotients(self, embedding: np.ndarray) -> np.ndarray:
+        """``<f_i, L_w f_i> / <f_i, f_i>`` [d] of the features [n_states, d], with the exact ``L_w``.
+
+        The eigenvalue each learned feature carries, whatever the duals say: ``L_w`` has the
+        eigenvectors of ``I - P`` (orthonormal, the constant one with eigenvalue 0) and the
+        eigenvalues :func:`lagged_eigenvalues`, so the quotient is ``sum_k mu_k c_k^2 / ||f||^2``
+        with ``c_k`` the feature's coordinates in that basis.
+        """
+        f = np.asarray(embedding, dtype=np.float64)
+        c = self.vectors.T @ f  # [n_states - 1, d]: the non-constant coordinates
+        return (self.lagged[:, None] * c ** 2).sum(0) / np.maximum((f ** 2).sum(0), 1e-300)
+
     def evaluate(self, table: np.ndarray) -> dict:
         """Metrics of the full table [n_states, d+1] (see the module docstring)."""
         embedding = self.embedding(table)
         cosines = eigenvector_cosines(embedding, self.values, self.vectors)
         const = np.abs(table[:, 0].sum()) / (np.linalg.norm(table[:, 0]) * np.sqrt(len(table)) + 1e-30)
-        estimate = self.eigenvalues()
+        estimate, true = self.eigenvalues(), self.exact[1:]
         return {"cosine": float(cosines.mean()), "cosines": cosines.tolist(),
                 "cosine_constant": float(const),
-                "eigenvalue_error": float(np.mean(np.abs(estimate[1:] - self.exact[1:]) / self.exact[1:])),
+                "eigenvalue_error": float(np.mean(np.abs(estimate[1:] - true) / true)),
+                "rayleigh_error": float(np.mean(np.abs(self.rayleigh_quotients(embedding) - true) / true)),
                 "barrier": self.barrier, **laprep_evaluate(embedding, self.env, self.vectors[:, :self.cfg.dim])}
 
     def final(self, table: np.ndarray) -> dict:
         """The end-of-run metrics beside :meth:`evaluate`'s: strict cosines and both eigenvalue lists."""
         strict = eigenvector_cosines(self.embedding(table), self.values, self.vectors, rtol=0.0)
         return {"cosines_strict": strict.tolist(), "eigenvalues": self.eigenvalues().tolist(),
+                "rayleigh_eigenvalues": self.rayleigh_quotients(self.embedding(table)).tolist(),
                 "exact_eigenvalues": self.exact.tolist(), "duals": self.duals.numpy().tolist()}
 
 

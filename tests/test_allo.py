@@ -107,6 +107,23 @@ def test_lagged_eigenvalues_are_those_of_the_lagged_laplacian():
                                atol=1e-12)
 
 
+def test_rayleigh_quotients_of_the_lagged_laplacian_by_matrix_products():
+    env = erl.GridWorld.from_ascii(ROOM)
+    cfg = erl.AlloConfig(env=ROOM, dim=3, horizon=5, discount=0.9)
+    objective = allo.AlloObjective(cfg, env)
+    P = random_walk_matrix(env)
+    Lw = np.eye(env.n_states) - sum(wk * np.linalg.matrix_power(P, k)
+                                    for k, wk in enumerate(lag_weights(5, 0.9), start=1))
+    f = np.random.default_rng(0).normal(size=(env.n_states, 3)) + 0.5  # a constant part too
+    np.testing.assert_allclose(objective.rayleigh_quotients(f), np.einsum("si,st,ti->i", f, Lw, f) / (f ** 2).sum(0),
+                               rtol=1e-10)
+    # the exact eigenvectors carry their own eigenvalues: rayleigh_error 0 whatever their scale
+    vectors = objective.vectors[:, :3] * np.array([2.0, -1.0, 0.5])
+    np.testing.assert_allclose(objective.rayleigh_quotients(vectors), objective.exact[1:], rtol=1e-10)
+    table = np.concatenate([np.ones((env.n_states, 1)), vectors], axis=1)
+    assert objective.evaluate(table)["rayleigh_error"] == pytest.approx(0.0, abs=1e-9)
+
+
 def test_eigenspaces_group_close_eigenvalues():
     values = np.array([0.1, 0.1005, 0.2, 0.5])
     assert [g.tolist() for g in eigenspaces(values, 1e-2)] == [[0, 1], [2], [3]]
@@ -157,10 +174,11 @@ def test_smoke_train_returns_every_key_with_right_shapes():
         assert out["snapshots"].shape == (3, env.n_states, dim)
         np.testing.assert_array_equal(out["snapshots"][-1], out["embedding"])
         assert [row["update"] for row in out["history"]] == [2, 4, 6]
-        assert {"cosine", "cosines", "eigenvalue_error", "barrier", "alignment"} <= set(out["history"][0])
+        assert {"cosine", "cosines", "eigenvalue_error", "rayleigh_error", "barrier",
+                "alignment"} <= set(out["history"][0])
         m = out["metrics"]
         assert len(m["cosines"]) == len(m["cosines_strict"]) == dim
-        assert len(m["eigenvalues"]) == len(m["exact_eigenvalues"]) == dim + 1
+        assert len(m["eigenvalues"]) == len(m["exact_eigenvalues"]) == dim + 1 == len(m["rayleigh_eigenvalues"]) + 1
         assert m["exact_eigenvalues"][0] == pytest.approx(0.0, abs=1e-12)
         assert m["cosine"] == pytest.approx(np.mean(m["cosines"]))
         json.dumps(m)  # the run store writes it as JSON
