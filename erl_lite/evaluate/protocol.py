@@ -212,8 +212,8 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
              for e, r, s in keys]
     # a representation with "stored" is read from results/ where the committed run has the spec's config
     committed = [committed_stored(reps[r].get("stored"), e, s, sp) for (e, r, s), sp in zip(keys, specs)]
-    trained = iter(get_runs([sp for sp, c in zip(specs, committed) if c is None], processes=processes,
-                            progress=progress, store=store))
+    to_train = [sp for sp, c in zip(specs, committed) if c is None]
+    trained = iter(get_runs(to_train, processes=processes, progress=progress, store=store) if to_train else [])
     items = []
     for (e, r, s), sp, c in zip(keys, specs, committed):
         name, emb = c if c is not None else (run_id(sp, store), next(trained)["embedding"])
