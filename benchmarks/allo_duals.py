@@ -1,6 +1,7 @@
 """Why ALLO's duals miss the eigenvalues: their error over training, for a few step settings.
 
-    python benchmarks/allo_duals.py [--env umaze] [--dim 2] [--updates 6000] [--out results/allo_duals]
+    python benchmarks/allo_duals.py [--env umaze] [--dim 2] [--updates 6000] [--settings steps|barrier]
+                                    [--out results/allo_duals]
 
 ALLO (:mod:`erl_lite.allo`) reads eigenvalue i off its dual, ``-beta_ii / 2``. Its features
 carry the eigenvalues (their Rayleigh quotients with the exact lagged Laplacian,
@@ -13,7 +14,9 @@ from the first updates, while the features' norms are still far below 1 (err_ii 
 each dual falls by about ``dual_lr`` an update.
 
 This trains, on one maze under the uniform prior (the book's ALLO preset at the book budget,
-seed 0; ``num_updates`` = ``--updates``), the settings below in one loop
+seed 0; ``num_updates`` = ``--updates``), the settings below (``--settings steps``: the steps of
+the descent-ascent; ``barrier``: the barrier coefficient b, which also decides whether the
+features become the eigenvectors) in one loop
 (:func:`erl_lite.laprep.fit_together`: each run is what it is alone) and writes, per setting, the
 mean relative error of the duals' and of the Rayleigh quotients' eigenvalues, b and the mean
 cosine every 250 updates, the final eigenvalues against the exact ones, and the decay time of
@@ -36,11 +39,21 @@ from erl_lite.allo import AlloObjective
 from erl_lite.laprep import fit_together
 
 SETTINGS = {
-    "ALLO's (b grows from 0.5)": {},
-    "b fixed at 0.5": dict(barrier_rate=0.0),
-    "b fixed at 0.5, no anneal": dict(barrier_rate=0.0, anneal=0.0),
-    "b fixed at 0.5, dual_lr 1e-3": dict(barrier_rate=0.0, dual_lr=1e-3),
-    "b fixed at 0.5, dual_lr 1e-3, no anneal": dict(barrier_rate=0.0, dual_lr=1e-3, anneal=0.0),
+    "steps": {
+        "ALLO's (b grows from 0.5)": {},
+        "b fixed at 0.5": dict(barrier_rate=0.0),
+        "b fixed at 0.5, no anneal": dict(barrier_rate=0.0, anneal=0.0),
+        "b fixed at 0.5, dual_lr 1e-3": dict(barrier_rate=0.0, dual_lr=1e-3),
+        "b fixed at 0.5, dual_lr 1e-3, no anneal": dict(barrier_rate=0.0, dual_lr=1e-3, anneal=0.0),
+    },
+    # the barrier coefficient b against the duals' error and the eigenvectors (the features' cosines)
+    "barrier": {
+        "ALLO's (b grows from 0.5)": {},
+        "b grows from 0.1": dict(barrier=0.1),
+        "b fixed at 0.25": dict(barrier=0.25, barrier_rate=0.0),
+        "b fixed at 0.1": dict(barrier=0.1, barrier_rate=0.0),
+        "b fixed at 0.05": dict(barrier=0.05, barrier_rate=0.0),
+    },
 }
 
 
@@ -56,21 +69,25 @@ def main() -> None:
     parser.add_argument("--env", default="umaze")
     parser.add_argument("--dim", type=int, default=2)
     parser.add_argument("--updates", type=int, default=6000)
+    parser.add_argument("--settings", choices=sorted(SETTINGS), default="steps",
+                        help="steps: b growing or fixed, dual_lr, the anneal; barrier: b from 0.05 to ALLO's growing 0.5")
     parser.add_argument("--out", default="results/allo_duals")
     args = parser.parse_args()
+    settings = SETTINGS[args.settings]
     cfgs = [erl.allo_preset(args.env, "book", prior="uniform", dim=args.dim, num_updates=args.updates,
-                            log_every=250, **kw) for kw in SETTINGS.values()]
+                            log_every=250, **kw) for kw in settings.values()]
     start = time.time()
     runs = fit_together(cfgs, [AlloObjective] * len(cfgs), progress=True, desc="ALLO duals")
     wall = time.time() - start
     commit, dirty = git_commit()
     out = {"env": args.env, "dim": args.dim, "updates": args.updates, "machine": machine(), "git_commit": commit,
            "uncommitted_package_changes": dirty, "wall_s": wall,
-           "command": f"python benchmarks/allo_duals.py --env {args.env} --dim {args.dim} --updates {args.updates}",
+           "command": f"python benchmarks/allo_duals.py --env {args.env} --dim {args.dim} --updates {args.updates} "
+                      f"--settings {args.settings}",
            "settings": {}}
     print(f"{args.env}, uniform prior, d = {args.dim}, {args.updates} updates, seed 0 ({wall:.0f} s)")
     print(f"{'setting':42s} {'duals':>7s} {'Rayleigh':>9s} {'b':>6s} {'cosine':>7s} {'decay':>8s} {'2b/dual_lr':>10s}")
-    for (name, kw), cfg, run in zip(SETTINGS.items(), cfgs, runs):
+    for (name, kw), cfg, run in zip(settings.items(), cfgs, runs):
         h, m = run["history"], run["metrics"]
         updates = [r["update"] for r in h]
         err = [r["eigenvalue_error"] for r in h]
@@ -80,7 +97,7 @@ def main() -> None:
         out["settings"][name] = {
             "overrides": kw, "updates": updates, "dual_error": err,
             "rayleigh_error": [r["rayleigh_error"] for r in h], "barrier": [r["barrier"] for r in h],
-            "cosine": [r["cosine"] for r in h], "eigenvalues": m["eigenvalues"],
+            "cosine": [r["cosine"] for r in h], "cosines": m["cosines"], "eigenvalues": m["eigenvalues"],
             "rayleigh_eigenvalues": m["rayleigh_eigenvalues"], "exact_eigenvalues": m["exact_eigenvalues"],
             "decay_updates": tau, "decay_theory": theory}
         print(f"{name:42s} {err[-1]:7.0%} {h[-1]['rayleigh_error']:9.1%} {h[-1]['barrier']:6.2f} "
@@ -90,8 +107,9 @@ def main() -> None:
           *(f"\n  {n}: {np.round(s['eigenvalues'][1:], 4)}" for n, s in out["settings"].items()))
     path = Path(args.out)
     path.mkdir(parents=True, exist_ok=True)
-    (path / f"{args.env}-d{args.dim}.json").write_text(json.dumps(out, indent=1))
-    print(f"wrote {path / f'{args.env}-d{args.dim}.json'}")
+    name = f"{args.env}-d{args.dim}" + ("" if args.settings == "steps" else f"-{args.settings}") + ".json"
+    (path / name).write_text(json.dumps(out, indent=1))
+    print(f"wrote {path / name}")
 
 
 if __name__ == "__main__":
