@@ -1,6 +1,6 @@
 """Why ALLO's duals miss the eigenvalues: their error over training, for a few step settings.
 
-    python benchmarks/allo_duals.py [--env umaze] [--dim 2] [--updates 6000] [--settings steps|barrier]
+    python benchmarks/allo_duals.py [--env umaze] [--dim 2] [--updates 6000] [--settings steps|barrier|bias]
                                     [--out results/allo_duals]
 
 ALLO (:mod:`erl_lite.allo`) reads eigenvalue i off its dual, ``-beta_ii / 2``. Its features
@@ -16,7 +16,7 @@ each dual falls by about ``dual_lr`` an update.
 This trains, on one maze under the uniform prior (the book's ALLO preset at the book budget,
 seed 0; ``num_updates`` = ``--updates``), the settings below (``--settings steps``: the steps of
 the descent-ascent; ``barrier``: the barrier coefficient b, which also decides whether the
-features become the eigenvectors) in one loop
+features become the eigenvectors; ``bias``: b held at 0.25 to 2 with the fast dual step) in one loop
 (:func:`erl_lite.laprep.fit_together`: each run is what it is alone) and writes, per setting, the
 mean relative error of the duals' and of the Rayleigh quotients' eigenvalues, b and the mean
 cosine every 250 updates, the final eigenvalues against the exact ones, and the decay time of
@@ -54,6 +54,9 @@ SETTINGS = {
         "b fixed at 0.1": dict(barrier=0.1, barrier_rate=0.0),
         "b fixed at 0.05": dict(barrier=0.05, barrier_rate=0.0),
     },
+    # the bias the duals keep once they are fast (dual_lr 1e-3), against b held fixed
+    "bias": {f"b fixed at {b}, dual_lr 1e-3": dict(barrier=b, barrier_rate=0.0, dual_lr=1e-3)
+             for b in (0.25, 0.5, 1.0, 2.0)},
 }
 
 
@@ -70,7 +73,8 @@ def main() -> None:
     parser.add_argument("--dim", type=int, default=2)
     parser.add_argument("--updates", type=int, default=6000)
     parser.add_argument("--settings", choices=sorted(SETTINGS), default="steps",
-                        help="steps: b growing or fixed, dual_lr, the anneal; barrier: b from 0.05 to ALLO's growing 0.5")
+                        help="steps: b growing or fixed, dual_lr, the anneal; barrier: b from 0.05 to ALLO's growing 0.5; "
+                             "bias: b held at 0.25 to 2 with dual_lr 1e-3")
     parser.add_argument("--out", default="results/allo_duals")
     args = parser.parse_args()
     settings = SETTINGS[args.settings]

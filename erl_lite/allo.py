@@ -59,14 +59,31 @@ reached 0.96-0.97 by 5000 updates and fell back to 0.77-0.92 at 10,000. The anne
 scales every step of the descent-ascent (Adam's rate, the duals' step, b's growth), so
 that the duals do not walk on against frozen features.
 
-The eigenvalues are what ALLO does not deliver here. The duals gather an offset in
-the first updates, while every feature's norm is still far below 1 (each diagonal
-error near -1, so -beta_ii / 2 grows by about dual_lr / 2 an update), and in our runs
-it is never paid back: on the T-maze (d = 10, 6000 updates, seed 0) the duals were off
-by a mean 54 %, on the U-maze after the paper's 80,000 updates by 58 % (-beta_ii / 2
-0.008 to 0.015 above each non-constant eigenvalue), while the Rayleigh quotients
-``<f_i, L_w f_i> / <f_i, f_i>`` of the learned features were within 0.2 % and 1.3 %
-of the exact eigenvalues.
+The eigenvalues are what ALLO does not deliver here: the duals end 41-54 % off the exact
+eigenvalues (d = 10, uniform prior, book budget, seed 0, the three mazes; on the U-maze after
+the paper's 80,000 updates still 58 %), while the Rayleigh quotients of the learned features
+(:meth:`AlloObjective.rayleigh_quotients`, ``rayleigh_error`` in the metrics) are within
+0.2-0.8 %. Measured by ``benchmarks/allo_duals.py`` (``results/allo_duals``), two causes:
+
+* The duals are slow. At a fixed point of the descent-ascent a feature's norm sits where
+  ``2 lambda_i + beta_ii + 2 b err_ii = 0``, and the dual climbs by ``dual_lr * err_ii`` an update,
+  so an offset of the dual decays with a time constant of ``2 b / dual_lr`` updates (10,000 at
+  b = 0.5) if the features follow at once. Measured (U-maze, d = 2, b held at 0.5): 20,600;
+  with dual_lr = 1e-3, 1,300 against 1,000. With d = 10 and b growing, 14,000-19,000: after
+  6,000 updates the larger eigenvalues' duals are still climbing from 0 (the U-maze's tenth at
+  0.105 of 0.213), and the smallest sit above theirs, where the first updates put them (every
+  norm still far below 1, each diagonal error near -1, -beta_ii / 2 rises by about
+  dual_lr / 2 an update).
+* A bias that grows with b: with the fast dual step (1e-3) and b held fixed (U-maze, d = 2),
+  the duals end 0.002 and 0.003 above the two eigenvalues (0.0027 and 0.0105) at b = 0.25,
+  0.006 and 0.020 at 0.5, 0.020 and 0.057 at 1, 0.055 and 0.137 at 2, while the Rayleigh
+  quotients stay within 1e-4 of them for b <= 1.
+
+A small b does not rescue the duals with d = 10: held at 0.25 or below, the features no longer
+become the ten eigenvectors within the budget (mean cosine 0.30-0.80), and with b growing from
+0.1 they do (0.98-1.00) but b grows to 1.0-1.1 and the duals stay 41-48 % off. At this budget
+the barrier that orders the features is the one that keeps the duals off, so the book reads the
+eigenvalues off the features.
 
     import erl_lite as erl
     from erl_lite.allo import train
