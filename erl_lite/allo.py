@@ -77,7 +77,7 @@ the paper's 80,000 updates still 58 %), while the Rayleigh quotients of the lear
 * A bias that grows with b: with the fast dual step (1e-3) and b held fixed (U-maze, d = 2),
   the duals end 0.002 and 0.003 above the two eigenvalues (0.0027 and 0.0105) at b = 0.25,
   0.006 and 0.020 at 0.5, 0.020 and 0.057 at 1, 0.055 and 0.137 at 2, while the Rayleigh
-  quotients stay within 1e-4 of them for b <= 1.
+  quotients stay within 2e-4 of them for b <= 1 (0.3-3.7 % relative).
 
 A small b does not rescue the duals with d = 10: held at 0.25 or below, the features no longer
 become the ten eigenvectors within the budget (mean cosine 0.30-0.80), and with b growing from
