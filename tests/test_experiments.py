@@ -107,3 +107,16 @@ def test_a_truncated_stored_run_is_named_retrained_and_never_loaded(tmp_path, mo
     assert np.array_equal(load_result(path)["embedding"], first["embedding"])
     [aside] = (tmp_path / "store" / "damaged").iterdir()
     assert (aside / "embedding.npy").stat().st_size == 100
+
+
+def test_only_runs_of_one_together_key_train_together():
+    from erl_lite import config as C
+    from erl_lite.experiments import train_together
+
+    lap = C.laprep_preset("umaze", "smoke")
+    with pytest.raises(ValueError, match="one together_key"):  # two lengths
+        train_together(["laprep", "laprep"], [lap, C.replace(lap, num_updates=8)], progress=False)
+    with pytest.raises(ValueError, match="one together_key"):  # ERL beside Lap-rep
+        train_together(["erl", "laprep"], [C.erl_preset("umaze", "smoke"), lap], progress=False)
+    with pytest.raises(ValueError, match="one together_key"):  # MuJoCo runs train one at a time
+        train_together(["erl"], [C.erl_preset("pointmaze", "smoke")], progress=False)
