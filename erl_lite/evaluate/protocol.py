@@ -163,14 +163,14 @@ def batches_of(items: list[tuple], processes: int | None = None) -> list[tuple]:
     return out
 
 
-def committed_stored(pattern: str | None, env: str, seed: int, s: dict) -> tuple[str, np.ndarray] | None:
-    """The committed run ``results/<pattern>`` (``{env}`` and ``{seed}`` filled in) of the run ``s``
-    (a :func:`~erl_lite.experiments.spec`), as (its id, its embedding), or None if there is none
+def committed_stored(pattern: str | None, s: dict) -> tuple[str, np.ndarray] | None:
+    """The committed run ``results/<pattern>`` (``{env}`` and ``{seed}`` filled in from ``s``) of the run
+    ``s`` (a :func:`~erl_lite.experiments.spec`), as (its id, its embedding), or None if there is none
     with ``s``'s config (:func:`~erl_lite.experiments.committed_run`). The id names the run and the
     embedding's bytes, so that a committed run trained again gets new curves."""
     if pattern is None:
         return None
-    name = pattern.format(env=env, seed=seed)
+    name = pattern.format(env=s["env"], seed=s["seed"])
     run = committed_run(name, s["method"], config_of(s))
     if run is None:
         return None
@@ -211,7 +211,7 @@ def get_curves(agent: str, envs=ENVS, representations=tuple(REPRESENTATIONS), se
     specs = [spec(env=e, seed=s, budget=budget, **{k: v for k, v in reps[r].items() if k != "stored"})
              for e, r, s in keys]
     # a representation with "stored" is read from results/ where the committed run has the spec's config
-    committed = [committed_stored(reps[r].get("stored"), e, s, sp) for (e, r, s), sp in zip(keys, specs)]
+    committed = [committed_stored(reps[r].get("stored"), sp) for (_, r, _), sp in zip(keys, specs)]
     to_train = [sp for sp, c in zip(specs, committed) if c is None]
     trained = iter(get_runs(to_train, processes=processes, progress=progress, store=store) if to_train else [])
     items = []
