@@ -135,8 +135,8 @@ class AlloObjective:
         # every non-constant eigenpair, so that a degenerate eigenspace is never cut at d
         self.values, self.vectors = laplacian_eigenvectors(env, env.n_states - 1)
         weights = lag_weights(cfg.horizon, cfg.discount)
-        self.exact = lagged_eigenvalues(np.concatenate([[0.0], self.values[:cfg.dim]]), weights)  # [d+1]
         self.lagged = lagged_eigenvalues(self.values, weights)  # [n_states - 1]: every non-constant one
+        self.exact = np.concatenate([lagged_eigenvalues(np.zeros(1), weights), self.lagged[:cfg.dim]])  # [d+1]
         self.duals = torch.zeros(self.num_outputs, self.num_outputs)
         self.barrier = float(cfg.barrier)
         self.quadratic = None  # moving average of the quadratic errors, [d+1, d+1]
