@@ -52,7 +52,7 @@ from .envs.gridworld import GridWorld, random_actions, walk_together
 from .envs.priors import make_prior
 from .losses import laplacian_loss
 from .metrics import dynamics_rank, laplacian_eigenvectors, subspace_alignment
-from .networks import one_torch_thread
+from .networks import one_torch_thread, tanh
 
 
 class LapRepNet(nn.Module):
@@ -79,8 +79,8 @@ class LapRepNet(nn.Module):
     def forward(self, states: torch.Tensor | None = None) -> torch.Tensor:
         """phi(states): states [B] int64 -> [B, d]; ``None`` gives the table of every state [n_states, d]."""
         h = self.w1 if states is None else self.w1[states]
-        h = torch.tanh(h + self.b1)
-        h = torch.tanh(self.l2(h))
+        h = tanh(h + self.b1)
+        h = tanh(self.l2(h))
         return self.l3(h)
 
 

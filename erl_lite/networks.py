@@ -40,6 +40,60 @@ def one_torch_thread(fn):
     return wrapper
 
 
+_MINUS_ONE = torch.tensor(-1.0)
+
+
+def _tanh_values(x: torch.Tensor) -> torch.Tensor:
+    """``2 sigmoid(2x) - 1``: tanh's values, in float rounding (within 2e-7 of ``torch.tanh`` in float32)."""
+    return torch.add(_MINUS_ONE, torch.sigmoid(x + x), alpha=2)
+
+
+class _Tanh(torch.autograd.Function):
+    """tanh with the values of :func:`_tanh_values` and torch's own backward ``g (1 - y^2)``."""
+
+    @staticmethod
+    def forward(x):
+        return _tanh_values(x)
+
+    @staticmethod
+    def setup_context(ctx, inputs, output):
+        ctx.save_for_backward(output)
+
+    @staticmethod
+    def backward(ctx, grad):
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+def tanh(x: torch.Tensor) -> torch.Tensor:
+    """The networks' activation: ``tanh(x) = 2 sigmoid(2x) - 1``, computed as the right-hand side.
+
+    The same function as ``torch.tanh``; on this project's CPUs torch's float32 tanh kernel costs
+    3-4 times its sigmoid (``benchmarks/tanh.py``), and tanh was the largest single cost of an
+    update of Algorithm 1 after the matrix products. The backward is torch's (``tanh_backward``
+    on the output), so autograd and the hand-written backward of :mod:`erl_lite.seeds_together`
+    take the same gradient.
+
+    Args:
+        x: any shape. Returns: the same shape.
+    """
+    if x.requires_grad and torch.is_grad_enabled():
+        return _Tanh.apply(x)
+    return _tanh_values(x)
+
+
+def tanh_(x: torch.Tensor) -> torch.Tensor:
+    """:func:`tanh` in place (no grad): the same values, without a new tensor."""
+    return x.add_(x).sigmoid_().mul_(2).sub_(1)
+
+
+class Tanh(nn.Module):
+    """:func:`tanh` as a module (for ``nn.Sequential``)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return tanh(x)
+
+
 def init_linear(layer: nn.Linear, generator: torch.Generator) -> nn.Linear:
     """``nn.Linear``'s default init (U(+-1/sqrt(fan_in)) for weight and bias) from ``generator``."""
     bound = 1.0 / math.sqrt(layer.in_features)
@@ -83,8 +137,8 @@ class MLP(nn.Module):
         h = nn.functional.embedding(states, w[:, :self.n_states].t()) + self.first.bias
         if self.extra:
             h = h + extra @ w[:, self.n_states:].t()
-        h = torch.tanh(h)
-        h = torch.tanh(self.second(h))
+        h = tanh(h)
+        h = tanh(self.second(h))
         return self.head(h)
 
     def table(self, extra: torch.Tensor | None = None) -> torch.Tensor:
@@ -102,15 +156,15 @@ class MLP(nn.Module):
         h = w[:, :self.n_states].t() + self.first.bias  # [n, hidden]
         if self.extra:
             h = (h[:, None, :] + (extra @ w[:, self.n_states:].t())[None]).reshape(-1, h.shape[-1])
-        h = torch.tanh(h)
-        h = torch.tanh(self.second(h))
+        h = tanh(h)
+        h = tanh(self.second(h))
         out = self.head(h)
         return out.view(self.n_states, len(extra), -1) if self.extra else out
 
     def forward_one_hot(self, x: torch.Tensor) -> torch.Tensor:
         """The same network as a plain MLP on ``x = [one_hot(s), extra]`` [B, n_states + extra]."""
-        h = torch.tanh(self.first(x))
-        h = torch.tanh(self.second(h))
+        h = tanh(self.first(x))
+        h = tanh(self.second(h))
         return self.head(h)
 
 
@@ -140,7 +194,7 @@ class DenseMLP(nn.Module):
         super().__init__()
         generator = torch.Generator().manual_seed(0) if generator is None else generator
         layer = lambda i, o: init_linear(nn.utils.skip_init(nn.Linear, i, o), generator)  # noqa: E731
-        self.net = nn.Sequential(layer(inp, hidden), nn.Tanh(), layer(hidden, hidden), nn.Tanh(), layer(hidden, out))
+        self.net = nn.Sequential(layer(inp, hidden), Tanh(), layer(hidden, hidden), Tanh(), layer(hidden, out))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """[B, inp] -> [B, out]."""

@@ -73,7 +73,7 @@ from .agent import mc_returns
 from .config import ERLConfig, identity, replace
 from .domains import Batch, GridDomain
 from .erl import PhaseClock, snapshot_points
-from .networks import MLP, one_torch_thread
+from .networks import MLP, one_torch_thread, tanh, tanh_
 
 
 def seed_sums(dy: torch.Tensor, x: torch.Tensor | None, counts: list[int]) -> tuple[torch.Tensor | None, torch.Tensor]:
@@ -118,8 +118,8 @@ def rows_forward(params: tuple, states: torch.Tensor, extra: torch.Tensor | None
         h = h + torch.baddbmm(first_b[:, None, :], extra, first_w[:, n:])
     else:
         h = h + first_b[:, None, :]
-    a1 = torch.tanh(h)
-    a2 = torch.tanh(torch.baddbmm(second_b[:, None, :], a1, second_w.transpose(1, 2)))
+    a1 = tanh(h)
+    a2 = tanh(torch.baddbmm(second_b[:, None, :], a1, second_w.transpose(1, 2)))
     return torch.baddbmm(head_b[:, None, :], a2, head_w.transpose(1, 2)), (params, flat, extra, (a1, a2))
 
 
@@ -265,8 +265,8 @@ class StackedMLP(nn.Module):
         Returns:
             [S, n_states, out] without ``extra``; [S, n_states * E, out] with it, row ``s * E + e``.
         """
-        h = torch.tanh(self.first_layer(extra))
-        h = torch.tanh(torch.baddbmm(self.second_b[:, None, :], h, self.second_w.transpose(1, 2)))
+        h = tanh(self.first_layer(extra))
+        h = tanh(torch.baddbmm(self.second_b[:, None, :], h, self.second_w.transpose(1, 2)))
         return torch.baddbmm(self.head_b[:, None, :], h, self.head_w.transpose(1, 2))
 
     @torch.no_grad()
@@ -290,8 +290,8 @@ class StackedMLP(nn.Module):
             torch.add(h[:, :, None, :], e[:, None], out=a1.view(S, n, len(extra), H))
         else:
             a1.copy_(h)
-        a1.tanh_()
-        torch.baddbmm(self.second_b[:, None, :], a1, self.second_w.transpose(1, 2), out=a2).tanh_()
+        tanh_(a1)
+        tanh_(torch.baddbmm(self.second_b[:, None, :], a1, self.second_w.transpose(1, 2), out=a2))
         torch.baddbmm(self.head_b[:, None, :], a2, self.head_w.transpose(1, 2), out=out)
         return a1, a2, out
 

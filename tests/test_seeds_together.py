@@ -125,8 +125,11 @@ def test_seeds_together_match_the_single_seed_trainer_over_a_short_run():
         np.testing.assert_allclose(centre(got["embedding"]), centre(want["embedding"]), atol=1e-4)
         for a, b in zip(got["history"], want["history"]):
             assert (a["update"], a["reach"], a["coverage"]) == (b["update"], b["reach"], b["coverage"])  # same walks
-            for k in ("loss_rep", "loss_boredom", "entropy_hi", "entropy_low", "dynamics_rank"):
+            for k in ("loss_rep", "loss_boredom", "entropy_hi", "entropy_low"):
                 assert a[k] == pytest.approx(b[k], rel=1e-4, abs=1e-6), k
+            # a rank statistic: pairs of states whose embedding distances differ by less than the
+            # rounding (~1e-6 here) swap ranks, and each swap moves it by ~1e-5
+            assert a["dynamics_rank"] == pytest.approx(b["dynamics_rank"], abs=1e-3)
 
 
 def test_a_seed_without_skills_takes_no_a2c_step():

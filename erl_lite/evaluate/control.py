@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..networks import init_linear
+from ..networks import Tanh, init_linear
 
 
 class DeepAgent(nn.Module):
@@ -32,8 +32,8 @@ class DeepAgent(nn.Module):
         features = torch.as_tensor(np.asarray(features), dtype=torch.float32)
         self.register_buffer("features", features)  # [n, d]
         d = features.shape[1]
-        self.trunk = nn.Sequential(init_linear(nn.Linear(d, hidden), generator), nn.Tanh(),
-                                   init_linear(nn.Linear(hidden, hidden), generator), nn.Tanh())
+        self.trunk = nn.Sequential(init_linear(nn.Linear(d, hidden), generator), Tanh(),
+                                   init_linear(nn.Linear(hidden, hidden), generator), Tanh())
         self.policy_head = init_linear(nn.Linear(hidden, 4), generator)
         self.value_head = init_linear(nn.Linear(hidden, 1), generator)
 

@@ -43,7 +43,7 @@ import torch
 from .. import config as C
 from ..dco import covering_options
 from ..envs.gridworld import GridWorld
-from ..networks import one_torch_thread
+from ..networks import one_torch_thread, tanh
 from .task import goal_state
 
 VARIANTS = ("ours", "dco", "ours-random", "dco-random")
@@ -149,8 +149,8 @@ class StackedPolicies(torch.nn.Module):
     def forward(self, states: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """states [A, M] long -> (logits [A, M, K], values [A, M])."""
         rows = torch.arange(states.shape[0])[:, None]
-        h = torch.tanh(self.w1[rows, states] + self.b1)
-        h = torch.tanh(torch.bmm(h, self.w2) + self.b2)
+        h = tanh(self.w1[rows, states] + self.b1)
+        h = tanh(torch.bmm(h, self.w2) + self.b2)
         out = torch.bmm(h, self.w3) + self.b3
         return out[..., :-1], out[..., -1]
 

@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from .. import config as C
-from ..networks import one_torch_thread
+from ..networks import one_torch_thread, tanh
 
 VARIANTS = ("ours", "dco", "ours-random", "dco-random")
 LABELS = {"ours": "ours: 8 directional skills", "dco": "DCO: 8 covering options",
@@ -192,7 +192,7 @@ class DCOOptions:
         """[M, 8] f of each option at [M, 2] scaled positions."""
         O = len(self.options)
         x = torch.as_tensor(np.asarray(xy_scaled, np.float32))[None].expand(O, -1, -1)
-        v = stacked_forward(self.phi, x, torch.tanh) - self.mean  # [O, M, d]
+        v = stacked_forward(self.phi, x, tanh) - self.mean  # [O, M, d]
         return (v * self.proj[:, None]).sum(-1).T.numpy()
 
     @torch.no_grad()
@@ -228,8 +228,8 @@ class StackedPolicies(torch.nn.Module):
         self.b3 = torch.nn.Parameter(torch.zeros(A, 1, num_options + 1))
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        h = torch.tanh(torch.bmm(x, self.w1) + self.b1)
-        h = torch.tanh(torch.bmm(h, self.w2) + self.b2)
+        h = tanh(torch.bmm(x, self.w1) + self.b1)
+        h = tanh(torch.bmm(h, self.w2) + self.b2)
         out = torch.bmm(h, self.w3) + self.b3
         return out[..., :-1], out[..., -1]
 

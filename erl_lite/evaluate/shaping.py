@@ -55,7 +55,7 @@ from ..envs.gridworld import GridWorld
 from ..envs.gym_env import GridWorldEnv
 from ..envs.rewards import GoalReward, mean_scale
 from ..experiments import get_runs, run_id, run_parallel, spec
-from ..networks import one_torch_thread
+from ..networks import one_torch_thread, tanh
 from ..runs import RunStore, write_json
 from .control import DeepAgent
 from .protocol import ENVS, REPRESENTATIONS, compare
@@ -246,8 +246,8 @@ class StackedDeepAgents(nn.Module):
 
     def tables(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(logits [A, n_states, 4], values [A, n_states]) at every state, with grad."""
-        h = torch.tanh((self.w1 if self.one_hot else torch.matmul(self.features, self.w1)) + self.b1)  # [A, n, H]
-        h = torch.tanh(torch.baddbmm(self.b2, h, self.w2))
+        h = tanh((self.w1 if self.one_hot else torch.matmul(self.features, self.w1)) + self.b1)  # [A, n, H]
+        h = tanh(torch.baddbmm(self.b2, h, self.w2))
         return torch.baddbmm(self.bp, h, self.wp), torch.baddbmm(self.bv, h, self.wv)[..., 0]
 
 
