@@ -124,3 +124,20 @@ def test_figure_data_and_drawing_from_a_tiny_run():
     json.dumps(to_plain(data))
     fig = fig8.draw_figure(results, "smoke")
     assert len(fig.axes) == 2
+
+
+def test_low_level_sets_are_the_same_built_in_worker_processes():
+    # chapter 11 builds every (maze, seed)'s skills and options in a pool: each job draws from its
+    # own seed only, so where it runs cannot change it
+    cfg = H.HierarchyConfig(env="tmaze", seeds=(0, 1), skill_updates=2, dco_samples=2_000)
+    env = erl.GridWorld.load("tmaze")
+    rng = np.random.default_rng(0)
+    embeddings = {k: rng.normal(size=(env.n_states, 2)).astype(np.float32) for k in cfg.seeds}
+    here = H.low_level_sets(cfg, env, embeddings, c=20, L=2, processes=1)
+    (pooled, seconds), (again, _) = H.many_low_level_sets([(cfg, env, embeddings, 20, 2)] * 2, processes=2)
+    assert set(here) == set(pooled) == {(v, k) for v in ("ours", "dco") for k in cfg.seeds} and seconds > 0
+    for key, (policy, terminates) in here.items():
+        for sets in (pooled, again):
+            np.testing.assert_array_equal(sets[key][0], policy)
+            np.testing.assert_array_equal(sets[key][1], terminates)
+    assert not np.array_equal(here["ours", 0][0], here["ours", 1][0])  # the seeds differ

@@ -113,18 +113,54 @@ def our_skills(env: GridWorld, phi: np.ndarray, c: int, L: int, num_updates: int
     return np.ascontiguousarray(probs_low.transpose(1, 0, 2))
 
 
-def low_level_sets(cfg: HierarchyConfig, env: GridWorld, embeddings: dict, c: int, L: int) -> dict:
+def seed_sets(item: tuple) -> tuple:
+    """One seed's two low-level sets (a module-level function, so that worker processes can run it).
+
+    Args:
+        item: (cfg, env, phi [n_states, d], c, L, seed).
+    Returns:
+        (our pi_low [8, n, 4], DCO's policy [8, n, 4], DCO's terminates [8, n] bool, seconds).
+    """
+    cfg, env, phi, c, L, k = item
+    t = time.perf_counter()
+    pol = our_skills(env, phi, c, L, cfg.skill_updates, k, cfg.skill_prior)
+    opts = covering_options(env, 8, cfg.dco_samples, seed=k)
+    return pol, opts["policy"], opts["terminates"], time.perf_counter() - t
+
+
+def low_level_sets(cfg: HierarchyConfig, env: GridWorld, embeddings: dict, c: int, L: int,
+                   processes: int | None = 1) -> dict:
     """{(set, seed): (policy [8, n, 4], terminates [8, n] bool)} of ours and DCO.
 
     Args:
         embeddings: {seed: ERL phi [n_states, d]} of the maze.
+        processes: worker processes for the seeds (:func:`erl_lite.executors.run_parallel`;
+            None: every core); each seed's sets are the same wherever they are built.
     """
-    out = {}
-    for k in cfg.seeds:
-        pol = our_skills(env, embeddings[k], c, L, cfg.skill_updates, k, cfg.skill_prior)
-        out["ours", k] = (pol, np.zeros(pol.shape[:2], bool))
-        opts = covering_options(env, 8, cfg.dco_samples, seed=k)
-        out["dco", k] = (opts["policy"], opts["terminates"])
+    return many_low_level_sets([(cfg, env, embeddings, c, L)], processes)[0][0]
+
+
+def many_low_level_sets(mazes: list[tuple], processes: int | None = None) -> list[tuple[dict, float]]:
+    """:func:`low_level_sets` of several mazes, every (maze, seed) one job of one pool.
+
+    Args:
+        mazes: [(cfg, env, embeddings, c, L)].
+    Returns:
+        [(sets, seconds of one core spent on them)] in the order of ``mazes``.
+    """
+    from ..executors import run_parallel
+
+    items = [(cfg, env, embeddings[k], c, L, k) for cfg, env, embeddings, c, L in mazes for k in cfg.seeds]
+    done = iter(run_parallel(seed_sets, items, processes, progress=False))
+    out = []
+    for cfg, *_ in mazes:
+        sets, seconds = {}, 0.0
+        for k in cfg.seeds:
+            pol, dco_policy, dco_terminates, s = next(done)
+            sets["ours", k] = (pol, np.zeros(pol.shape[:2], bool))
+            sets["dco", k] = (dco_policy, dco_terminates)
+            seconds += s
+        out.append((sets, seconds))
     return out
 
 
@@ -269,7 +305,8 @@ def get_hierarchy(envs=("umaze", "tmaze", "fourrooms"), budget: str | None = Non
             (``spec("erl", env, seed=k)``, trained if missing).
     Returns:
         {env: the dict of :func:`train_hierarchy` plus ``config``, ``skills_s``
-        (seconds to train our pi_low and build the DCO options)}.
+        (seconds of one core to train our pi_low and build the DCO options, every seed's
+        summed: the (maze, seed) jobs run on every core, :func:`many_low_level_sets`)}.
     """
     from ..experiments import get_runs, spec
 
@@ -283,14 +320,13 @@ def get_hierarchy(envs=("umaze", "tmaze", "fourrooms"), budget: str | None = Non
         embeddings = {e: {} for e in envs}
         for (e, k, _), r in zip(specs, runs):
             embeddings[e][k] = r["embedding"]
+    envs_of = {e: GridWorld.load(e) for e in envs}
+    geometry = {e: call_geometry(e, budget) for e in envs}
+    built = many_low_level_sets([(cfgs[e], envs_of[e], embeddings[e], *geometry[e]) for e in envs],
+                                processes=1 if budget == "smoke" else None)
     out = {}
-    for e in envs:
-        env = GridWorld.load(e)
-        c, L = call_geometry(e, budget)
-        t = time.perf_counter()
-        sets = low_level_sets(cfgs[e], env, embeddings[e], c, L)
-        skills_s = time.perf_counter() - t
-        res = train_hierarchy(cfgs[e], env, sets, c, L)
+    for e, (sets, skills_s) in zip(envs, built):
+        res = train_hierarchy(cfgs[e], envs_of[e], sets, *geometry[e])
         out[e] = dict(res, config=cfgs[e], skills_s=skills_s, sets=sets)
     return out
 
