@@ -262,7 +262,8 @@ class BatchedMaze:
 
     Subclasses call :meth:`_setup` with gymnasium-robotics' env and the name of its body's
     ``MujocoEnv`` (``ant_env``, ``point_env``), and define :meth:`observation`,
-    :meth:`unhealthy` and (if a control step does more than ``mj_step``) :meth:`_step_one`.
+    :meth:`unhealthy` and (if a control step does more than ``mj_step``) :meth:`step`, with
+    whatever it does first vectorised over the walkers.
 
     Attributes:
         num_unhealthy: walkers reset to s0 for being unhealthy since construction.
@@ -346,15 +347,19 @@ class BatchedMaze:
         """[N, A] controls from [N, A] indices into the 5 values of each dimension."""
         return self.values[np.arange(self.action_dim), action_idx]
 
-    def _step_one(self, d: mujoco.MjData, ctrl: np.ndarray) -> None:
-        d.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, d, self.frame_skip)
+    sets_velocity = False
+    """whether a control step first writes ``qvel`` [N, nv] into the walkers (a subclass's ``step``
+    changed it, as the PointMaze clips it)"""
 
     def _step_chunk(self, idx: np.ndarray, ctrl: np.ndarray) -> None:
-        qpos, qvel, datas = self._qpos, self._qvel, self.datas
+        """Walkers ``idx``: set the control (and the velocity), ``mj_step``, read the state back."""
+        qpos, qvel, datas, model, skip = self._qpos, self._qvel, self.datas, self.model, self.frame_skip
         for i in idx:
             d = datas[i]
-            self._step_one(d, ctrl[i])
+            if self.sets_velocity:
+                d.qvel[:] = qvel[i]
+            d.ctrl[:] = ctrl[i]
+            mujoco.mj_step(model, d, skip)
             qpos[i], qvel[i] = d.qpos, d.qvel
 
     def step(self, ctrl: np.ndarray) -> np.ndarray:
