@@ -195,6 +195,35 @@ class DataLaplacian:
         return float(sv[-1] / sv[0]) if len(sv) == d - 1 and sv[0] > 0 else 0.0
 
 
+CONVERGENCE_WINDOW = 4000  # updates the span excess is given to fall (converged_at)
+CONVERGENCE_TOL = 0.05  # the relative fall over that window that still counts as falling
+
+
+def converged_at(updates, excess, window: int = CONVERGENCE_WINDOW,
+                 tol: float = CONVERGENCE_TOL) -> int | None:
+    """A stopping rule on a run's span excess: the first update from which ``window`` more updates
+    lower it by less than the fraction ``tol``.
+
+    The first snapshot u at which the lowest excess over ``(u, u + window]`` is at least
+    ``(1 - tol)`` times the lowest up to u (the lowest so far, since Adam's constant step keeps the
+    features jittering about their optimum).
+
+    Args:
+        updates: [S] increasing update counts of the snapshots; excess: [S] their span excess.
+        window: updates the excess is given to fall; tol: the relative fall that counts.
+    Returns:
+        that update, or None if no snapshot with a full window after it qualifies.
+    """
+    u, e = np.asarray(updates), np.asarray(excess, dtype=float)
+    for i in range(len(u)):
+        ahead = (u > u[i]) & (u <= u[i] + window)
+        if u[-1] < u[i] + window:
+            return None
+        if e[ahead].min() >= (1.0 - tol) * e[: i + 1].min():
+            return int(u[i])
+    return None
+
+
 def buffer_frequencies(env: GridWorld, cfg, num_buffers: int, seed: int) -> np.ndarray:
     """State frequencies of independent replay buffers from the data's stationary law: [S, n_states].
 

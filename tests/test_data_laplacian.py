@@ -225,3 +225,23 @@ def test_span_excess_ignores_the_features_scales_and_sees_their_directions():
     turned = best.copy()
     turned[:, 1] = np.linalg.norm(best[:, 1]) * bo.stationary.vectors[:, 4] / np.linalg.norm(bo.stationary.vectors[:, 4])
     assert bo.span_excess(turned) > 0.05
+
+
+def test_the_stopping_rule_fires_where_a_decaying_curve_stops_falling_by_tol_over_the_window():
+    from erl_lite.data_laplacian import converged_at
+
+    # e(u) = a + b exp(-u / tau) falls by less than tol over the next w updates exactly from
+    # u* = tau ln(b ((1 - tol) - exp(-w / tau)) / (tol a)) on
+    a, b, tau, w, tol = 0.05, 1.0, 3000.0, 4000, 0.05
+    updates = np.arange(500, 60001, 500)
+    excess = a + b * np.exp(-updates / tau)
+    u_star = tau * np.log(b * ((1 - tol) - np.exp(-w / tau)) / (tol * a))
+    assert converged_at(updates, excess, w, tol) == updates[updates >= u_star][0]
+    # the lowest so far, not the last value: a spike is not a fall
+    spiky = excess.copy()
+    spiky[10] *= 3
+    assert converged_at(updates, spiky, w, tol) == converged_at(updates, excess, w, tol)
+    # still falling fast at the end: no full window qualifies
+    assert converged_at(updates[:40], excess[:40], w, tol) is None
+    # a flat curve has converged at its first snapshot
+    assert converged_at(updates, np.full(len(updates), 0.3), w, tol) == 500
