@@ -8,7 +8,7 @@ from torch.testing import assert_close
 from erl_lite.agent import (HierarchicalAgent, a2c_terms, high_level_rewards, low_level_rewards,
                             mc_returns)
 from erl_lite.losses import boredom_loss
-from erl_lite.networks import MLP, Representation, directions
+from erl_lite.networks import MLP, Representation, Tanh, directions, tanh, tanh_
 
 
 def test_lookup_mlp_is_the_one_hot_mlp():
@@ -23,6 +23,20 @@ def test_lookup_mlp_is_the_one_hot_mlp():
     assert_close(table[4, 1], net(torch.tensor([4]), extra[1:2])[0])
     phi = Representation(5, 2, hidden=8, generator=g)
     assert_close(phi.table(), phi(torch.arange(5)))
+
+
+def test_the_networks_tanh_is_tanh_with_torchs_backward():
+    x = torch.linspace(-12, 12, 20001)
+    assert_close(tanh(x), torch.tanh(x), atol=3e-7, rtol=0)  # 2 sigmoid(2x) - 1, float32 rounding
+    assert tanh(x).abs().max() <= 1
+    assert torch.equal(tanh_(x.clone()), tanh(x)) and torch.equal(Tanh()(x), tanh(x))
+    xg = x.clone().requires_grad_()
+    (grad,) = torch.autograd.grad(tanh(xg), xg, torch.ones_like(x))
+    assert torch.equal(grad, torch.ops.aten.tanh_backward(torch.ones_like(x), tanh(x)))  # torch's, on the output
+    assert_close(grad, 1 - torch.tanh(x) ** 2, atol=1e-6, rtol=0)
+    x64 = torch.linspace(-3, 3, 61, dtype=torch.float64).requires_grad_()
+    assert_close(tanh(x64), torch.tanh(x64), atol=1e-15, rtol=0)
+    assert torch.autograd.gradcheck(tanh, (x64,))
 
 
 def test_init_comes_from_the_generator_only():
