@@ -45,17 +45,16 @@ would. The run store trains every gridworld ERL run with this module
 (:func:`erl_lite.experiments.get_runs`: the seeds of one config together; one seed alone through
 :func:`train_seeds` too), so a stored run does not depend on which call trained it.
 
-Cost (``benchmarks/seeds_together.py --updates 200 --seeds 1,3 --rounds 3``, 2 cores shared with
-other jobs, one run, ``results/scaling/seeds_together.json``): per seed, an update with 3 seeds
-together costs 0.67 of a single-seed update (8.8 against 13.2 ms; CPU time 0.67), one seed alone
-0.89; the previous version of this module measured 0.88 at 3 seeds by the same script a minute
-before. The book-budget run of seeds 0-2 takes 154 s (every seed at dynamics rank 0.999, reach
->= 99%). What is left is mostly per-seed work that batching cannot share: under the profiler,
-at 3 seeds, the matrix products (the collector's pi_low table, every state x |Omega| rows through
-a 128-wide MLP; V_low's forward; the four policy networks' backward on the batch's rows; phi's
-table), tanh and its backward, and RMSprop's passes over every weight take 6.9, 2.2 and 1.9 ms
-of a 25 ms update (together 0.3 of a single-seed update per seed); the rest is the collector's
-numpy loop (~2.3 ms) and a few hundred small tensor operations.
+Cost (``benchmarks/seeds_together.py --updates 200 --seeds 1,3 --rounds 3``, one process, the
+other core busy with a niced job, ``results/scaling/seeds_together.json``): per seed, an update
+with 3 seeds together costs 0.49 of a single-seed update (19.3 against 39.1 ms), one seed alone
+0.74. The ratio moves with the machine: four earlier runs of the same hour gave 0.55-0.62
+(17.4-22.5 ms against 28.8-40.7 ms). In a book build, with two worker processes sharing the
+machine, a 3-seed group costs about what a 2-seed group does per seed. What is left is per-seed
+work that batching cannot share: at 3 seeds the policy and phi tables (12.9 ms; every state x
+|Omega| rows through a 128-wide MLP for pi_low), the four policy networks' backward on the batch's
+rows (13.0 ms), the A2C loss (8.8 ms) and phi's step (7.5 ms) of a 58 ms update; the rest is the
+collector's numpy loop and a few hundred small tensor operations.
 
 Gridworld configs (:class:`~erl_lite.config.ERLConfig`) only; the MuJoCo mazes step
 bodies through a physics engine and train one seed at a time.
