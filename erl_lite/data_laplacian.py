@@ -215,11 +215,9 @@ def converged_at(updates, excess, window: int = CONVERGENCE_WINDOW,
         that update, or None if no snapshot with a full window after it qualifies.
     """
     u, e = np.asarray(updates), np.asarray(excess, dtype=float)
-    for i in range(len(u)):
-        ahead = (u > u[i]) & (u <= u[i] + window)
-        if u[-1] < u[i] + window:
-            return None
-        if e[ahead].min() >= (1.0 - tol) * e[: i + 1].min():
+    lowest = np.minimum.accumulate(e)  # the lowest up to each snapshot
+    for i in np.flatnonzero(u + window <= u[-1]):  # snapshots with a full window after them
+        if e[(u > u[i]) & (u <= u[i] + window)].min() >= (1.0 - tol) * lowest[i]:
             return int(u[i])
     return None
 
