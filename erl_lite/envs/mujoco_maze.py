@@ -354,9 +354,10 @@ class BatchedMaze:
     def _step_chunk(self, idx: np.ndarray, ctrl: np.ndarray) -> None:
         """Walkers ``idx``: set the control (and the velocity), ``mj_step``, read the state back."""
         qpos, qvel, datas, model, skip = self._qpos, self._qvel, self.datas, self.model, self.frame_skip
+        sets_velocity = self.sets_velocity
         for i in idx:
             d = datas[i]
-            if self.sets_velocity:
+            if sets_velocity:
                 d.qvel[:] = qvel[i]
             d.ctrl[:] = ctrl[i]
             mujoco.mj_step(model, d, skip)
