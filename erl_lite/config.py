@@ -16,6 +16,7 @@ or an unknown key is an error with the field's name, never a silent run.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 from dataclasses import dataclass, field, fields
@@ -398,11 +399,25 @@ LATER_FIELDS = {"representation": "learned", "low_update": "a2c", "ppo_epochs": 
                 "maze": "pointmaze", "torque_scale": 1.0}
 
 
+# Fields that only the PPO update of the skills reads (erl_lite.ppo): not part of an A2C run's identity.
+PPO_FIELDS = ("ppo_epochs", "ppo_minibatches", "ppo_clip", "ppo_lr", "low_gamma", "gae_lambda")
+
+
 def identity(config) -> dict:
     """A config (or its :func:`to_dict`) as a dict without the :data:`LATER_FIELDS` at their
-    original value: two configs are the same run if and only if their identities are equal."""
+    original value, and without the :data:`PPO_FIELDS` unless ``low_update`` is ``"ppo"``: two
+    configs are the same run if and only if their identities are equal."""
     d = config if isinstance(config, dict) else to_dict(config)
-    return {k: v for k, v in d.items() if not (k in LATER_FIELDS and v == LATER_FIELDS[k])}
+    unread = () if d.get("low_update", LATER_FIELDS["low_update"]) == "ppo" else PPO_FIELDS
+    return {k: v for k, v in d.items()
+            if k not in unread and not (k in LATER_FIELDS and v == LATER_FIELDS[k])}
+
+
+def same_run(stored: dict, cfg) -> bool:
+    """Whether ``stored`` (a config read back from a run's JSON) is a run of ``cfg`` (a config or its
+    :func:`to_dict`): their :func:`identity` is the same, tuples compared as the lists JSON gives back."""
+    wanted = cfg if isinstance(cfg, dict) else to_dict(cfg)
+    return identity(stored) == identity(json.loads(json.dumps(wanted)))
 
 
 def _furthest(env: str) -> int:

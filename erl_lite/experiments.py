@@ -258,11 +258,11 @@ def stored_run(name: str) -> dict | None:
 
 
 def committed_run(name: str, method: str, cfg) -> dict | None:
-    """The committed run ``results/<name>`` if it is a ``method`` run of exactly ``cfg`` (its
-    ``config.json``), else None: a change of the preset, the budget or an override is never
-    answered by a stored run of another config."""
+    """The committed run ``results/<name>`` if it is a ``method`` run of ``cfg`` (its ``config.json``,
+    :func:`erl_lite.config.same_run`), else None: a change of the preset, the budget or an override is
+    never answered by a stored run of another config."""
     result = stored_run(name)
-    if result is None or result["config"].get("method") != method or result["config"].get("config") != C.to_dict(cfg):
+    if result is None or result["config"].get("method") != method or not C.same_run(result["config"].get("config", {}), cfg):
         return None
     return result
 

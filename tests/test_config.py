@@ -1,3 +1,5 @@
+import json
+
 import pytest
 
 from erl_lite import ERLConfig, LapRepConfig, erl_preset, get_budget, parse_overrides, replace
@@ -107,6 +109,23 @@ def test_deviations_name_every_departure_from_the_paper():
     assert devs["num_updates"]["paper"] == 7000
     lap = {d["field"]: d for d in deviations(laprep_preset("umaze", "paper"))}
     assert set(lap) == {"beta"} and lap["beta"]["paper"] == 1.0
+
+
+def test_the_ppo_fields_are_part_of_a_runs_identity_only_when_ppo_trains_the_skills():
+    from erl_lite.config import PPO_FIELDS, mujoco_preset, replace, same_run, to_dict
+    from erl_lite.runs import config_hash
+
+    a2c = mujoco_preset("pointmaze", "smoke")
+    assert a2c.low_update == "a2c"
+    other = replace(a2c, ppo_epochs=5, ppo_minibatches=4, gae_lambda=0.5)  # read by nothing in an A2C run
+    assert same_run(to_dict(other), a2c) and config_hash(other) == config_hash(a2c)
+    ppo = replace(a2c, low_update="ppo")
+    for field in PPO_FIELDS:
+        changed = replace(ppo, **{field: getattr(ppo, field) * 0.5})
+        assert not same_run(to_dict(changed), ppo) and config_hash(changed) != config_hash(ppo), field
+    assert not same_run(to_dict(a2c), ppo) and not same_run(dict(to_dict(a2c), seed=1), a2c)
+    stored = json.loads(json.dumps(to_dict(replace(a2c, seed=3))))  # as read back from config.json
+    assert same_run(stored, replace(a2c, seed=3))
 
 
 def test_a_field_added_later_keeps_the_identity_of_older_runs_at_its_original_value():

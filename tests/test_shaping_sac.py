@@ -186,12 +186,12 @@ def test_book_representations_come_from_the_stored_runs(tmp_path):
     run, where = S.get_laprep("uniform", 0, "book", store)
     assert where == "results/pointmaze/shaping/laprep-uniform-s0" and run["config"]["config"]["prior"] == "uniform"
     assert not store.root.exists()  # nothing trained
+    from erl_lite.config import same_run
     from erl_lite.laprep_mujoco import laprep_mujoco_preset
 
     cfg = laprep_mujoco_preset("book", prior="uniform")
     stored = run["config"]["config"]
-    assert S._matches({"config": {"config": dict(stored, added_later=1)}}, cfg)  # a field added since
-    assert not S._matches({"config": {"config": dict(stored, seed=1)}}, cfg)
+    assert same_run(stored, cfg) and not same_run(dict(stored, seed=1), cfg)
 
 
 

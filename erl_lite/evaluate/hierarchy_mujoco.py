@@ -505,11 +505,6 @@ def measure_sets(cfg: MujocoHierarchyConfig, sets: dict, num_starts: int = 16, s
     return out
 
 
-def same_config(stored: dict, cfg) -> bool:
-    """Whether a config read back from JSON is ``cfg`` (tuples come back as lists)."""
-    return C.identity(stored) == C.identity(json.loads(json.dumps(C.to_dict(cfg))))
-
-
 def run_file(out: Path, seed: int) -> Path:
     return Path(out) / f"curves-s{seed}.json"
 
@@ -523,7 +518,7 @@ def _load_seed(cfg: MujocoHierarchyConfig, seed: int, roots) -> dict | None:
     for root in roots:
         if root is not None and run_file(root, seed).is_file():
             data = json.loads(run_file(root, seed).read_text())
-            if same_config(data["config"], seed_config(cfg, seed)):
+            if C.same_run(data["config"], seed_config(cfg, seed)):
                 return data
     return None
 
@@ -593,7 +588,7 @@ def get_mujoco_hierarchy(env: str = "pointmaze", budget: str | None = None, out:
     for root in roots:
         if root is not None and (root / "measures.json").is_file():
             m = json.loads((root / "measures.json").read_text())
-            if same_config(m["config"], cfg):
+            if C.same_run(m["config"], cfg):
                 measures, mroot = m, root
                 break
     if measures is None:

@@ -59,7 +59,7 @@ from ..networks import one_torch_thread, tanh
 from ..runs import RunStore, write_json
 from .control import DeepAgent
 from .protocol import ENVS, REPRESENTATIONS, compare
-from .task import goal_state
+from .task import goal_state, run_episodes_batched
 
 # variant -> (where phi comes from, reward kind). Sources: a key of protocol.REPRESENTATIONS (a
 # stored run), "position" (the cell's (row, col): the L2 reward), "bfs" (phi(s) = BFS distance to
@@ -252,63 +252,6 @@ class StackedDeepAgents(nn.Module):
 
 
 # --- episodes ---------------------------------------------------------------------------------
-def run_episodes_batched(transitions: np.ndarray, terminal: np.ndarray, probs: np.ndarray,
-                         starts: np.ndarray, uniforms: np.ndarray) -> dict:
-    """Run A x B episodes of T steps together, agent a under its own fixed policy table.
-
-    The batched form of :func:`erl_lite.evaluate.task.run_episodes` (the tests check they agree):
-    the action is the inverse CDF of ``pi_a(. | s_t)`` at ``uniforms[t, a, b]``; an episode ends on
-    entering a terminal state and stays there, ``alive`` False. The A agents' mazes are laid side
-    by side as one table of ``A * n_states`` states (agent a's state s is ``a * n_states + s``, its
-    terminal states absorbing), so a step of every episode is one gather of the CDF rows, one
-    comparison and one gather of the next states; arrays are time-major, so each step writes
-    contiguous rows.
-
-    Args:
-        transitions: [n_states, 4] next state per (state, action).
-        terminal: [n_states] bool, the states that end an episode (the goal region).
-        probs: [A, n_states, 4] action probabilities of each agent.
-        starts: [A, B] start states.
-        uniforms: [T, A, B] draws in [0, 1).
-    Returns:
-        dict of numpy arrays: ``states`` [T+1, A, B], ``actions`` [T, A, B], ``alive`` [T, A, B]
-        (step t is part of the episode: s_t is not terminal), ``success`` [A, B] (the episode ended
-        in a terminal state).
-    """
-    T, A, B = uniforms.shape
-    n = transitions.shape[0]
-    offset = np.arange(A)[:, None] * n  # [A, 1]
-    nxt = np.where(terminal[:, None], np.arange(n)[:, None], transitions)  # terminal states absorb
-    nxt = (nxt[None] + offset[..., None]).reshape(-1)  # [A * n * 4]: index (a * n + s) * 4 + action
-    cdf = np.cumsum(probs, axis=-1).reshape(-1, 4)  # [A * n, 4]
-    c0, c1, c2 = (np.ascontiguousarray(cdf[:, k]) for k in range(3))  # the last action takes the rest
-    ends = np.tile(terminal, A)  # [A * n]
-    states = np.empty((T + 1, A * B), dtype=np.int64)
-    actions = np.empty((T, A * B), dtype=np.int64)
-    states[0] = (np.asarray(starts) + offset).reshape(-1)
-    u = uniforms.reshape(T, A * B)
-    last = T
-    for t in range(T):
-        s = states[t]
-        if t % 8 == 0 and ends[s].all():  # every episode has ended: the rest stays put
-            states[t + 1:] = s
-            actions[t:] = 0
-            last = t
-            break
-        a, ut = actions[t], u[t]
-        np.greater_equal(ut, c0[s], out=a, casting="unsafe")
-        a += ut >= c1[s]
-        a += ut >= c2[s]
-        np.take(nxt, s * 4 + a, out=states[t + 1])
-    alive = ~ends[states[:-1]]
-    if last < T:
-        alive[last:] = False
-    states = states.reshape(T + 1, A, B)
-    states -= offset[None]  # back to each agent's own state indices
-    return dict(states=states, actions=actions.reshape(T, A, B), alive=alive.reshape(T, A, B),
-                success=terminal[states[-1]])
-
-
 def episode_statistics(states: np.ndarray, actions: np.ndarray, alive: np.ndarray, rewards: np.ndarray,
                        gamma: float, n_states: int) -> dict:
     """What the A2C-MC loss needs from a batch, summed per (agent, state, action): the loss of every

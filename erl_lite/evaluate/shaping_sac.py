@@ -366,13 +366,6 @@ def laprep_dir_name(prior: str, seed: int) -> str:
     return f"laprep-{prior}-s{seed}"
 
 
-def _matches(result: dict, cfg) -> bool:
-    """Whether a stored run was trained with ``cfg``: every field both configs have is equal (a field added
-    to the config after the run was stored does not disown it; the run store's hash is the strict test)."""
-    stored, wanted = C.identity(result["config"]["config"]), C.identity(cfg)
-    return all(stored[k] == wanted[k] for k in stored.keys() & wanted.keys())
-
-
 def get_laprep(prior: str, seed: int, budget: str, store: RunStore | None = None, out: Path | None = None,
                progress: bool = False, command: str | None = None, maze: str = "pointmaze") -> tuple[dict, str]:
     """Lap-rep's run in ``maze`` of ``prior`` and ``seed`` at ``budget``, and where it is from.
@@ -394,7 +387,7 @@ def get_laprep(prior: str, seed: int, budget: str, store: RunStore | None = None
         path = None if root is None else Path(root) / laprep_dir_name(prior, seed)
         if path is not None and (path / "metrics.json").is_file():
             result = load_result(path)
-            if _matches(result, cfg):
+            if C.same_run(result["config"]["config"], cfg):
                 return result, _relative(path)
     if out is not None:
         path = Path(out) / laprep_dir_name(prior, seed)
@@ -428,7 +421,7 @@ def get_erl(seed: int, budget: str, store: RunStore | None = None, maze: str = "
 
     cfg = make_config("erl", maze, seed=seed, budget=budget)
     result = stored_run(f"{maze}/erl-nonuniform-s{seed}")
-    if result is not None and "networks" in result and _matches(result, cfg):
+    if result is not None and "networks" in result and C.same_run(result["config"]["config"], cfg):
         return result, f"results/{maze}/erl-nonuniform-s{seed}"
     store = RunStore() if store is None else store
     return get_run("erl", maze, seed=seed, budget=budget, progress=False, store=store), \
@@ -653,7 +646,7 @@ def get_agent(cfg: SACConfig, phi=None, store: RunStore | None = None, out: Path
     for root in (out, stored_dir(cfg.maze)):
         if root is not None and run_file(root, cfg).is_file():
             data = json.loads(run_file(root, cfg).read_text())
-            if C.identity(data["config"]) == C.identity(cfg):
+            if C.same_run(data["config"], cfg):
                 return data
     if out is not None:
         from ..__main__ import machine
@@ -688,7 +681,7 @@ def run_agents(cfgs: list, phis: dict, store: RunStore, out: Path | None, proces
 
     def have(c):
         return any(root is not None and run_file(root, c).is_file()
-                   and C.identity(json.loads(run_file(root, c).read_text())["config"]) == C.identity(c)
+                   and C.same_run(json.loads(run_file(root, c).read_text())["config"], c)
                    for root in (out, stored_dir(c.maze))) or (out is None and store.has(c, kind="sac-shaping"))
 
     missing = [(c, phi_of(c), store.root, out) for c in cfgs if not have(c)]

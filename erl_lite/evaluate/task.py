@@ -126,6 +126,63 @@ def start_states(env: GridWorld, goal: int, start: str, num: int, rng: np.random
     return s + (s >= goal)  # skip the goal
 
 
+def run_episodes_batched(transitions: np.ndarray, terminal: np.ndarray, probs: np.ndarray,
+                         starts: np.ndarray, uniforms: np.ndarray) -> dict:
+    """Run A x B episodes of T steps together, agent a under its own fixed policy table.
+
+    The one episode stepper of the gridworld agents (:func:`run_episodes` is its goal-task view):
+    the action is the inverse CDF of ``pi_a(. | s_t)`` at ``uniforms[t, a, b]``; an episode ends on
+    entering a terminal state and stays there, ``alive`` False. The A agents' mazes are laid side
+    by side as one table of ``A * n_states`` states (agent a's state s is ``a * n_states + s``, its
+    terminal states absorbing), so a step of every episode is one gather of the CDF rows, one
+    comparison and one gather of the next states; arrays are time-major, so each step writes
+    contiguous rows.
+
+    Args:
+        transitions: [n_states, 4] next state per (state, action).
+        terminal: [n_states] bool, the states that end an episode (the goal region).
+        probs: [A, n_states, 4] action probabilities of each agent.
+        starts: [A, B] start states.
+        uniforms: [T, A, B] draws in [0, 1).
+    Returns:
+        dict of numpy arrays: ``states`` [T+1, A, B], ``actions`` [T, A, B], ``alive`` [T, A, B]
+        (step t is part of the episode: s_t is not terminal), ``success`` [A, B] (the episode ended
+        in a terminal state).
+    """
+    T, A, B = uniforms.shape
+    n = transitions.shape[0]
+    offset = np.arange(A)[:, None] * n  # [A, 1]
+    nxt = np.where(terminal[:, None], np.arange(n)[:, None], transitions)  # terminal states absorb
+    nxt = (nxt[None] + offset[..., None]).reshape(-1)  # [A * n * 4]: index (a * n + s) * 4 + action
+    cdf = np.cumsum(probs, axis=-1).reshape(-1, 4)  # [A * n, 4]
+    c0, c1, c2 = (np.ascontiguousarray(cdf[:, k]) for k in range(3))  # the last action takes the rest
+    ends = np.tile(terminal, A)  # [A * n]
+    states = np.empty((T + 1, A * B), dtype=np.int64)
+    actions = np.empty((T, A * B), dtype=np.int64)
+    states[0] = (np.asarray(starts) + offset).reshape(-1)
+    u = uniforms.reshape(T, A * B)
+    last = T
+    for t in range(T):
+        s = states[t]
+        if t % 8 == 0 and ends[s].all():  # every episode has ended: the rest stays put
+            states[t + 1:] = s
+            actions[t:] = 0
+            last = t
+            break
+        a, ut = actions[t], u[t]
+        np.greater_equal(ut, c0[s], out=a, casting="unsafe")
+        a += ut >= c1[s]
+        a += ut >= c2[s]
+        np.take(nxt, s * 4 + a, out=states[t + 1])
+    alive = ~ends[states[:-1]]
+    if last < T:
+        alive[last:] = False
+    states = states.reshape(T + 1, A, B)
+    states -= offset[None]  # back to each agent's own state indices
+    return dict(states=states, actions=actions.reshape(T, A, B), alive=alive.reshape(T, A, B),
+                success=terminal[states[-1]])
+
+
 def run_episodes(transitions: np.ndarray, goal: int, probs: np.ndarray, starts: np.ndarray,
                  uniforms: np.ndarray) -> dict:
     """Run B episodes of T steps together under a fixed policy table (or A agents' B episodes each).
@@ -133,10 +190,11 @@ def run_episodes(transitions: np.ndarray, goal: int, probs: np.ndarray, starts: 
     The action at step t of episode b is the inverse CDF of ``pi(. | s_t)`` at
     ``uniforms[b, t]``: the number of cumulative probabilities ``<= u``. An
     episode ends when it enters the goal; after that it stays there, with
-    reward 0 and ``alive`` False. With a leading agent axis (``probs`` [A, n_states, 4],
+    reward 0, action 0 and ``alive`` False. With a leading agent axis (``probs`` [A, n_states, 4],
     ``starts`` [A, B], ``uniforms`` [A, B, T]) agent a's episodes follow ``probs[a]``: the
     A x B episodes step together, and each is the episode it would be alone (integer
-    lookups and comparisons only, so bit for bit).
+    lookups and comparisons only, so bit for bit). The steps are :func:`run_episodes_batched`'s,
+    with the goal as the one terminal state; this is its episode-major view with rewards.
 
     Args:
         transitions: [n_states, 4] next state per (state, action).
@@ -152,37 +210,14 @@ def run_episodes(transitions: np.ndarray, goal: int, probs: np.ndarray, starts: 
     stacked = np.ndim(probs) == 3
     if not stacked:
         probs, starts, uniforms = probs[None], np.asarray(starts)[None], uniforms[None]
-    A, B, T = uniforms.shape
-    n = probs.shape[1]
-    cdf = np.cumsum(probs, axis=-1).reshape(A * n, 4)
-    c0, c1, c2 = (np.ascontiguousarray(cdf[:, k]) for k in range(3))  # the last action takes the rest
-    row = np.repeat(np.arange(A) * n, B)  # [A*B]: where episode b's agent's table starts in cdf
-    nxt_flat = np.ascontiguousarray(transitions, dtype=np.int64).reshape(-1)  # [n * 4]: s * 4 + action
-    u = np.ascontiguousarray(uniforms.reshape(A * B, T).T)  # [T, A*B]: step t's draws, contiguous
-    states = np.empty((T + 1, A * B), dtype=np.int64)  # time-major while stepping, transposed at the end
-    actions = np.zeros((T, A * B), dtype=np.int64)
-    alive = np.zeros((T, A * B), dtype=bool)
-    states[0] = np.asarray(starts).reshape(-1)
-    live = states[0] != goal
-    for t in range(T):
-        s = states[t]
-        if not live.any():  # every episode has ended: the rest stays at the goal
-            states[t + 1:] = s
-            break
-        r, ut = row + s, u[t]
-        a = (ut >= c0[r]).astype(np.int64)  # the inverse CDF: how many cumulative probabilities are <= u
-        a += ut >= c1[r]
-        a += ut >= c2[r]
-        nxt = nxt_flat[s * 4 + a]
-        alive[t] = live
-        actions[t] = np.where(live, a, 0)
-        states[t + 1] = np.where(live, nxt, s)
-        live &= nxt != goal
+    terminal = np.arange(len(transitions)) == goal
+    out = run_episodes_batched(transitions, terminal, probs, starts, np.moveaxis(uniforms, -1, 0))
     # episode-major and C-contiguous, as the loss's sums expect (their order follows the memory layout)
-    states, actions, alive = (np.ascontiguousarray(x.T) for x in (states, actions, alive))
-    rewards = (alive & (states[:, 1:] == goal)).astype(np.float64)
+    states, actions, alive = (np.ascontiguousarray(np.moveaxis(out[k], 0, -1)) for k in ("states", "actions", "alive"))
+    actions[~alive] = 0
+    rewards = (alive & (states[..., 1:] == goal)).astype(np.float64)
     out = dict(states=states, actions=actions, rewards=rewards, alive=alive)
-    return {k: v.reshape(A, B, -1) if stacked else v for k, v in out.items()}
+    return out if stacked else {k: v[0] for k, v in out.items()}
 
 
 def a2c_loss(logits: torch.Tensor, values: torch.Tensor, batch: dict, gamma: float,
