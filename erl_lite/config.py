@@ -74,7 +74,9 @@ ALLO_BUDGET_UPDATES = {"smoke": 4, "book": 6000, "paper": 80000}
 SMOKE_LOGGING = dict(num_snapshots=2, log_every=1)
 # Smoke only, MuJoCo mazes: a few walkers for a few steps, to run the whole pipeline in seconds (not a
 # training setting); mujoco_preset, and deviations names MUJOCO_SMOKE_REASON for these fields.
-MUJOCO_SMOKE = dict(SMOKE_LOGGING, num_walkers=4, horizon=20, skill_length=10, grid_spacing=1.0)
+# (PPO, the ant's skill update: 2 passes of 2 minibatches over a smoke batch of 4 x 20 steps, not 10 of 32)
+MUJOCO_SMOKE = dict(SMOKE_LOGGING, num_walkers=4, horizon=20, skill_length=10, grid_spacing=1.0,
+                    ppo_epochs=2, ppo_minibatches=2)
 MUJOCO_SMOKE_REASON = "smoke budget: a tiny run of the whole pipeline (not a training setting)"
 # Updates of skills.train_skills on a fixed phi (chapters 3 and 4): the chapters' skill runs take seconds.
 SKILL_UPDATES = {"smoke": 5, "book": 400, "paper": 2000}

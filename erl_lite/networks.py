@@ -52,12 +52,10 @@ class _Tanh(torch.autograd.Function):
     """tanh with the values of :func:`_tanh_values` and torch's own backward ``g (1 - y^2)``."""
 
     @staticmethod
-    def forward(x):
-        return _tanh_values(x)
-
-    @staticmethod
-    def setup_context(ctx, inputs, output):
-        ctx.save_for_backward(output)
+    def forward(ctx, x):  # ctx in forward, not setup_context: torch binds a setup_context Function's
+        y = _tanh_values(x)  # arguments with inspect.signature on every call (40 us, as long as the op)
+        ctx.save_for_backward(y)
+        return y
 
     @staticmethod
     def backward(ctx, grad):
