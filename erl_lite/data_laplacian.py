@@ -222,6 +222,33 @@ def converged_at(updates, excess, window: int = CONVERGENCE_WINDOW,
     return None
 
 
+# A run within this span excess of its own data's optimum counts as converged (settled_at): its loss
+# is within 5 % of the lowest its features' span allows once mixed and rescaled.
+EXCESS_TOL = 0.05
+
+
+def settled_at(updates, excess, tol: float = EXCESS_TOL) -> int | None:
+    """A tolerance test on a run's record of its span excess: the first update from which every
+    later snapshot is within ``tol``.
+
+    Unlike :func:`converged_at` it asks how far the features are from what the exact objective's
+    minimiser spans, not whether they are still moving, so a run that pauses on a plateau above
+    ``tol`` has not settled. It reads the whole record (every later snapshot), so it says when a
+    stored run settled, not when to stop one.
+
+    Args:
+        updates: [S] increasing update counts of the snapshots; excess: [S] their span excess.
+        tol: the span excess below which a run counts as converged.
+    Returns:
+        that update, or None if the last snapshot is above ``tol``.
+    """
+    u, e = np.asarray(updates), np.asarray(excess, dtype=float)
+    above = np.flatnonzero(e > tol)
+    if len(above) == 0:
+        return int(u[0])
+    return None if above[-1] == len(e) - 1 else int(u[above[-1] + 1])
+
+
 def buffer_frequencies(env: GridWorld, cfg, num_buffers: int, seed: int) -> np.ndarray:
     """State frequencies of independent replay buffers from the data's stationary law: [S, n_states].
 

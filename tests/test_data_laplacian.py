@@ -245,3 +245,24 @@ def test_the_stopping_rule_fires_where_a_decaying_curve_stops_falling_by_tol_ove
     assert converged_at(updates[:40], excess[:40], w, tol) is None
     # a flat curve has converged at its first snapshot
     assert converged_at(updates, np.full(len(updates), 0.3), w, tol) == 500
+
+
+def test_a_run_has_settled_from_the_first_update_after_which_its_excess_stays_within_tol():
+    from erl_lite.data_laplacian import settled_at
+
+    # e(u) = a + b exp(-u / tau) is <= tol exactly from u* = tau ln(b / (tol - a)) on
+    a, b, tau, tol = 0.02, 1.0, 3000.0, 0.05
+    updates = np.arange(500, 40001, 500)
+    excess = a + b * np.exp(-updates / tau)
+    u_star = tau * np.log(b / (tol - a))
+    assert settled_at(updates, excess, tol) == updates[updates >= u_star][0]
+    # a later excursion above tol moves it past the excursion; one at the very end undoes it
+    bumped = excess.copy()
+    bumped[60] = 2 * tol
+    assert settled_at(updates, bumped, tol) == updates[61]
+    bumped[-1] = 2 * tol
+    assert settled_at(updates, bumped, tol) is None
+    # a plateau above tol never settles, however flat; a curve within tol throughout settled at once
+    assert settled_at(updates, np.full(len(updates), 1.5 * tol), tol) is None
+    assert settled_at(updates, np.full(len(updates), 0.5 * tol), tol) == 500
+
