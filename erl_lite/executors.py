@@ -7,7 +7,9 @@ run; each item trains its run and writes it into the run store itself, atomicall
 store, not through the executor.
 
 * :class:`LocalExecutor` (the default): spawned processes of this machine with one
-  torch thread each (:func:`run_parallel`), two independent runs on two cores.
+  torch thread each (:func:`run_parallel`), two independent runs on two cores. The
+  workers are kept for the next call (a spawned worker imports torch: seconds of a
+  core each time) while nothing they inherited at their start has changed.
 * :class:`RayExecutor`: one Ray task (``ray.remote``, one CPU, one torch thread) per
   item, on the cluster that ``ray.init(address=...)`` connects to. Ray is an
   optional extra: ``pip install -e '.[ray]'``. On a cluster the run store
@@ -29,8 +31,10 @@ Example::
 """
 from __future__ import annotations
 
+import atexit
 import importlib.util
 import os
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing import get_context
@@ -53,12 +57,57 @@ def _one_torch_thread():
     torch.set_num_threads(1)
 
 
+_WORKERS: dict = {}  # the pool run_parallel keeps between calls: {"key": _inherited(n), "pool": the executor}
+
+
+def _inherited(processes: int) -> tuple:
+    """What a spawned worker takes from this process at its start: its environment (but for the name
+    of the running test, which pytest changes at every test), working directory and import path."""
+    env = tuple(sorted((k, v) for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"))
+    return processes, env, os.getcwd(), tuple(sys.path)
+
+
+def shutdown_workers(kill: bool = False) -> None:
+    """Stop the worker processes :func:`run_parallel` keeps (at exit, or when it needs other ones).
+
+    Args:
+        kill: terminate them now, with whatever they are running (after an error or an interrupt),
+            instead of letting them finish.
+    """
+    pool = _WORKERS.pop("pool", None)
+    _WORKERS.pop("key", None)
+    if pool is None:
+        return
+    if kill:
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):  # no public way in 3.11
+            proc.terminate()
+    pool.shutdown(wait=not kill, cancel_futures=True)
+
+
+atexit.register(shutdown_workers)
+
+
+def _workers(processes: int) -> ProcessPoolExecutor:
+    """The kept pool of ``processes`` spawned workers, started anew if what they inherited has changed."""
+    key = _inherited(processes)
+    if _WORKERS.get("key") != key:
+        shutdown_workers()
+        ctx = get_context("spawn")  # fork after torch has started its thread pools can hang
+        # workers start as the items come (none idle): fewer items than processes start fewer workers
+        _WORKERS.update(key=key, pool=ProcessPoolExecutor(processes, mp_context=ctx,
+                                                          initializer=_one_torch_thread))
+    return _WORKERS["pool"]
+
+
 def run_parallel(fn, items: list, processes: int | None = None, progress: bool = True,
                  desc: str | None = None) -> list:
     """``[fn(item) for item in items]``, computed ``processes`` at a time; the results in the order of ``items``.
 
     Each worker is a spawned process with one torch thread; ``fn`` (a module-level function) and the
     items must pickle. With one process or fewer than two items, everything runs in this process.
+    The workers are kept for the next call with as many processes, while this process's
+    environment, working directory and import path are unchanged (:func:`shutdown_workers`); an
+    error or an interrupt stops them, so nothing of an unfinished call runs on.
 
     Args:
         processes: worker processes (default :func:`default_processes`); 1 runs in this process.
@@ -68,9 +117,12 @@ def run_parallel(fn, items: list, processes: int | None = None, progress: bool =
     items = list(items)
     processes = default_processes() if processes is None else processes
     if processes > 1 and len(items) > 1:
-        ctx = get_context("spawn")  # fork after torch has started its thread pools can hang
-        with ProcessPoolExecutor(min(processes, len(items)), mp_context=ctx, initializer=_one_torch_thread) as pool:
+        pool = _workers(processes)
+        try:
             return list(tqdm(pool.map(fn, items), total=len(items), desc=desc, disable=not progress))
+        except BaseException:
+            shutdown_workers(kill=True)
+            raise
     return [fn(item) for item in tqdm(items, desc=desc, disable=not progress or len(items) < 2)]
 
 

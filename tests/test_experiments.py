@@ -1,4 +1,5 @@
 import operator
+import os
 import re
 
 import numpy as np
@@ -89,6 +90,29 @@ def test_run_parallel_returns_results_in_the_order_of_the_items():
     assert run_parallel(operator.neg, items, processes=2, progress=False) == [-3, -1, -4, -1, -5]
     assert run_parallel(operator.neg, items, processes=1, progress=False) == [-3, -1, -4, -1, -5]
     assert run_parallel(operator.neg, [], progress=False) == []
+
+
+def _pid_and_variable(name):
+    return os.getpid(), os.environ.get(name)
+
+
+def test_run_parallel_keeps_its_workers_until_what_they_inherited_changes_or_an_error(monkeypatch):
+    from erl_lite.executors import shutdown_workers
+
+    monkeypatch.setenv("ERL_TEST_VARIABLE", "a")
+    first = run_parallel(_pid_and_variable, ["ERL_TEST_VARIABLE"] * 4, processes=2, progress=False)
+    again = run_parallel(_pid_and_variable, ["ERL_TEST_VARIABLE"] * 4, processes=2, progress=False)
+    pids = {p for p, _ in first}
+    assert os.getpid() not in pids and {p for p, _ in again} <= pids  # the same workers, kept
+    assert {v for _, v in first + again} == {"a"}
+    monkeypatch.setenv("ERL_TEST_VARIABLE", "b")  # a worker started before this would not see it
+    changed = run_parallel(_pid_and_variable, ["ERL_TEST_VARIABLE"] * 4, processes=2, progress=False)
+    assert {v for _, v in changed} == {"b"} and not {p for p, _ in changed} & pids
+    with pytest.raises(ValueError):  # an error in a worker stops the workers; the next call has new ones
+        run_parallel(int, ["1", "x", "2", "3"], processes=2, progress=False)
+    after = run_parallel(_pid_and_variable, ["ERL_TEST_VARIABLE"] * 4, processes=2, progress=False)
+    assert not {p for p, _ in after} & {p for p, _ in changed} and {v for _, v in after} == {"b"}
+    shutdown_workers()
 
 
 def test_a_truncated_stored_run_is_named_retrained_and_never_loaded(tmp_path, monkeypatch):
