@@ -416,10 +416,11 @@ def identity(config) -> dict:
 
 
 def same_run(stored: dict, cfg) -> bool:
-    """Whether ``stored`` (a config read back from a run's JSON) is a run of ``cfg`` (a config or its
-    :func:`to_dict`): their :func:`identity` is the same, tuples compared as the lists JSON gives back."""
+    """Whether ``stored`` (a config read back from a run's JSON or a checkpoint) is a run of ``cfg``
+    (a config or its :func:`to_dict`): their :func:`identity` is the same, both sides as JSON gives
+    them back (tuples as lists)."""
     wanted = cfg if isinstance(cfg, dict) else to_dict(cfg)
-    return identity(stored) == identity(json.loads(json.dumps(wanted)))
+    return identity(json.loads(json.dumps(stored))) == identity(json.loads(json.dumps(wanted)))
 
 
 def _furthest(env: str) -> int:

@@ -22,7 +22,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .agent import a2c_hi_loss, a2c_loss, high_level_rewards, low_level_rewards, scaled_progress_rewards
-from .config import ERLConfig, identity, to_dict
+from .config import ERLConfig, same_run, to_dict
 from .domains import Batch, collect, make_domain, sample  # noqa: F401 (re-exported)
 from .losses import boredom_loss, representation_loss
 from .networks import one_torch_thread
@@ -143,7 +143,7 @@ def train(cfg: ERLConfig, progress: bool = True, checkpoint: str | os.PathLike |
     checkpoint = Path(checkpoint) if checkpoint is not None else None
     if checkpoint is not None and checkpoint.is_file():  # resume where a killed run stopped
         ck = torch.load(checkpoint, weights_only=False)
-        if identity(ck["config"]) != identity(cfg):
+        if not same_run(ck["config"], cfg):
             raise ValueError(f"checkpoint {checkpoint} belongs to another config; delete it to start afresh")
         phi_net.load_state_dict(ck["phi"]), agent.load_state_dict(ck["agent"])
         opt_phi.load_state_dict(ck["opt_phi"]), opt_agent.load_state_dict(ck["opt_agent"])

@@ -391,7 +391,7 @@ def get_option(budget: str, seed: int, k: int, out: Path | None):
     path = None if out is None else option_path(out, seed, k)
     if path is not None and path.is_file():
         state = torch.load(path, weights_only=False)
-        if state["config"] == C.to_dict(cfg):
+        if C.same_run(state["config"], cfg):
             return CoveringOption.from_state_dict(state["option"], cfg), state["metrics"]
     res = train_option(cfg)
     if path is not None:
