@@ -49,7 +49,9 @@ Cost (``benchmarks/seeds_together.py --updates 200 --seeds 1,3 --rounds 3``, one
 other core busy with a niced job, ``results/scaling/seeds_together.json``): per seed, an update
 with 3 seeds together costs 0.49 of a single-seed update (19.3 against 39.1 ms), one seed alone
 0.74. The ratio moves with the machine: four earlier runs of the same hour gave 0.55-0.62
-(17.4-22.5 ms against 28.8-40.7 ms). In a book build, with two worker processes sharing the
+(17.4-22.5 ms against 28.8-40.7 ms). Since the single-seed trainer's tanh saves its output in
+``forward`` (it runs through autograd; this module has its own backward), a run by the same script
+gave 0.62 (18.35 against 29.60 ms), one seed alone 1.02. In a book build, with two worker processes sharing the
 machine, a 3-seed group costs about what a 2-seed group does per seed. What is left is per-seed
 work that batching cannot share: at 3 seeds the policy and phi tables (12.9 ms; every state x
 |Omega| rows through a 128-wide MLP for pi_low), the four policy networks' backward on the batch's
