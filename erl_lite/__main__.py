@@ -235,7 +235,23 @@ def cmd_shaping(args) -> int:
     from .evaluate.shaping_sac import run_cli
 
     command = " ".join(["python -m erl_lite", *args.argv])
-    result = run_cli(args.budget, args.out, args.processes, args.search_only, command, args.env)
+    overrides = {}
+    if args.variants:
+        overrides["variants"] = tuple(v.strip() for v in args.variants.split(","))
+    if args.seeds:
+        try:
+            seeds = tuple(int(x) for x in args.seeds.split(","))
+        except ValueError:
+            raise ValueError(f"--seeds takes comma-separated integers, got {args.seeds!r}") from None
+        overrides.update(seeds=seeds, search_seed=seeds[0])
+    if args.scales:
+        overrides["search_scales"] = tuple(float(x) for x in args.scales.split(","))
+    if args.set:
+        from . import config as C
+        from .evaluate.shaping_sac import SACConfig
+
+        overrides["agent"] = C.parse_overrides(SACConfig(maze=args.env), args.set)
+    result = run_cli(args.budget, args.out, args.processes, args.search_only, command, args.env, **overrides)
     print("reward scales: " + ", ".join(f"{v} {s:g}" for v, s in result["scales"].items()))
     print(f"wrote {args.out} (provenance.json lists what this command trained)")
     return 0
@@ -315,6 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
                          help="directory of the runs (the book's: results/<env>/shaping); finished runs are kept")
     shaping.add_argument("--processes", type=int, default=None, help="runs trained at a time (default: cores, <= 4)")
     shaping.add_argument("--search-only", action="store_true", help="stop after the reward-scale search")
+    shaping.add_argument("--variants", metavar="A,B,..", help="only these reward variants (default: the budget's)")
+    shaping.add_argument("--seeds", metavar="A,B,..", help="only these agent seeds; the first runs the scale search")
+    shaping.add_argument("--scales", metavar="X,Y,..", help="the reward scales searched (one: no search)")
+    shaping.add_argument("--set", action="append", metavar="KEY=VALUE",
+                         help="override an SAC agent field (repeatable), e.g. --set total_steps=1000000")
     shaping.set_defaults(func=cmd_shaping)
 
     hier = sub.add_parser("hierarchy", help="train Figure 8's MuJoCo runs (DCO options and high-level "

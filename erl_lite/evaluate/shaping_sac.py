@@ -562,11 +562,14 @@ def make_env(cfg: SACConfig, phi=None):
     return TimeLimit(env, cfg.episode_length)
 
 
-def episode_logger(gamma: float, maze: str = "pointmaze"):
+def episode_logger(gamma: float, maze: str = "pointmaze", report_every: int = 0, name: str = ""):
     """An SB3 callback that records every finished episode: the step count at its end, success, the
     goal task's discounted return gamma^(t-1) (0 without success), the return of the agent's own
     reward, its length, how far along the corridor it got (m, the best of the episode), where it
-    ended (end_x, end_y in m) and how often the ant fell and was put back at s0 (``falls``)."""
+    ended (end_x, end_y in m) and how often the ant fell and was put back at s0 (``falls``).
+    ``report_every`` > 0: a line on stderr every that many episodes (steps, the last ones' success and progress)."""
+    import sys
+
     from stable_baselines3.common.callbacks import BaseCallback
 
     corridor = maze_task(maze).corridor
@@ -598,6 +601,11 @@ def episode_logger(gamma: float, maze: str = "pointmaze"):
                     e["end_y"].append(float(info["xy"][1]))
                     e["falls"].append(int(self.falls[i]))
                     self.ret[i], self.length[i], self.best[i], self.falls[i] = 0.0, 0, 0.0, 0
+                    n = len(e["steps"])
+                    if report_every and n % report_every == 0:
+                        print(f"{name}: {self.num_timesteps} steps, last {report_every} episodes: success "
+                              f"{np.mean(e['success'][-report_every:]):.2f}, progress "
+                              f"{np.mean(e['progress'][-report_every:]):.2f} m", file=sys.stderr, flush=True)
             return True
 
     return EpisodeLogger()
@@ -614,7 +622,8 @@ def make_sac(cfg: SACConfig, env):
 
 
 def train_agent(cfg: SACConfig, phi=None, progress: bool = False) -> dict:
-    """Train SB3's SAC on ``cfg``'s reward; every finished episode and the wall time.
+    """Train SB3's SAC on ``cfg``'s reward; every finished episode and the wall time (``progress``: a line
+    on stderr every 50 episodes).
 
     Returns:
         dict: ``episodes`` ({key: list} for the keys of :data:`EPISODE_KEYS`), ``wall_s``,
@@ -628,7 +637,7 @@ def train_agent(cfg: SACConfig, phi=None, progress: bool = False) -> dict:
     t0 = time.perf_counter()
     venv = make_vec_env(lambda: make_env(cfg, phi), n_envs=cfg.n_envs, seed=cfg.seed)
     model = make_sac(cfg, venv)
-    log = episode_logger(cfg.gamma, cfg.maze)
+    log = episode_logger(cfg.gamma, cfg.maze, report_every=50 if progress else 0, name=cfg.name)
     model.learn(cfg.total_steps, callback=log, progress_bar=False)
     venv.close()
     wall = time.perf_counter() - t0
@@ -652,7 +661,8 @@ def get_agent(cfg: SACConfig, phi=None, store: RunStore | None = None, out: Path
         from ..__main__ import machine
 
         started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-        data = dict(train_agent(cfg, phi), config=C.to_dict(cfg), started_utc=started, machine=machine())
+        data = dict(train_agent(cfg, phi, progress=True), config=C.to_dict(cfg), started_utc=started,
+                    machine=machine())
         run_file(out, cfg).parent.mkdir(parents=True, exist_ok=True)
         write_json(run_file(out, cfg), data)
         return data
@@ -803,7 +813,7 @@ def get_sac_shaping(budget: str | None = None, maze: str = "pointmaze", processe
 
 # --- the CLI: `python -m erl_lite shaping --env pointmaze --budget book --out results/pointmaze/shaping` --
 def run_cli(budget: str | None, out: str | Path, processes: int | None, search_only: bool, command: str,
-            maze: str = "pointmaze") -> dict:
+            maze: str = "pointmaze", **overrides) -> dict:
     """Train every missing run of the budget into ``out`` (resumable: finished runs are kept), appending a
     segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status, the runs
     it trained."""
@@ -832,7 +842,7 @@ def run_cli(budget: str | None, out: str | Path, processes: int | None, search_o
 
     write("running")
     try:
-        result = get_sac_shaping(budget, maze, processes, True, None, out, search_only, command)
+        result = get_sac_shaping(budget, maze, processes, True, None, out, search_only, command, **overrides)
     except BaseException as err:
         write(f"stopped: {type(err).__name__}")
         raise
