@@ -1,0 +1,83 @@
+"""Do the gridworld verdicts hold under other seeds and other numerics? The runs behind the study.
+
+    python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000 [--out results/stability]
+    ATEN_CPU_CAPABILITY=default python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000
+
+Trains Algorithm 1's default run of ``--maze`` (the book's settings, non-uniform prior) for ``--updates``
+updates, every seed of ``--seeds`` together (:func:`erl_lite.experiments.train_together`), and stores each
+seed's history (update, dynamics rank, reach) in ``--out/<maze>-<kernels>.json``, where ``<kernels>`` is
+the CPU capability torch runs its kernels with (``torch.backends.cpu.get_cpu_capability()``: ``AVX2``,
+``AVX512``, ... natively, ``DEFAULT`` under ``ATEN_CPU_CAPABILITY=default``, torch's non-vectorised
+kernels, whose ``tanh`` gives other bits). A run of u updates is, bit for bit, the first u updates of a
+longer one (``tests/test_erl.py::test_a_shorter_run_is_the_start_of_a_longer_one``), so one long run per
+seed gives its result at every budget up to ``--updates``: :mod:`erl_lite.evaluate.stability` reads these
+files and computes Figure 3's verdict per group of seeds, kernels and budget (``--report`` prints it).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import torch
+
+from erl_lite import config as C
+from erl_lite.experiments import PRESETS, train_together
+from erl_lite.runs import write_json
+
+KEYS = ("update", "dynamics_rank", "reach")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0-9`` or ``0,1,2`` -> a list of seeds."""
+    if "-" in text:
+        lo, hi = (int(x) for x in text.split("-"))
+        return list(range(lo, hi + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--maze", choices=("umaze", "tmaze", "fourrooms"))
+    parser.add_argument("--seeds", default="0-9")
+    parser.add_argument("--updates", type=int, default=C.BUDGET_UPDATES["paper"])
+    parser.add_argument("--out", default="results/stability")
+    parser.add_argument("--report", action="store_true", help="print the study's verdicts from --out and stop")
+    args = parser.parse_args(argv)
+    if args.report:
+        from erl_lite.evaluate import stability
+
+        print(stability.report(stability.load(args.out)))
+        return 0
+    if args.maze is None:
+        parser.error("--maze is required unless --report")
+    seeds = parse_seeds(args.seeds)
+    kernels = torch.backends.cpu.get_cpu_capability()
+    base = PRESETS["erl"](args.maze, "book", prior="nonuniform", seed=0)
+    cfgs = [C.replace(base, seed=s, num_updates=args.updates, log_every=50) for s in seeds]
+    started = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    t0 = time.perf_counter()
+    results = train_together(["erl"] * len(cfgs), cfgs, progress=True)
+    wall = time.perf_counter() - t0
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{args.maze}-{kernels.lower()}.json"
+    write_json(path, dict(
+        maze=args.maze, kernels=kernels, aten_cpu_capability=os.environ.get("ATEN_CPU_CAPABILITY", ""),
+        updates=args.updates, config=C.to_dict(base), seeds=seeds,
+        histories={str(s): {k: [row[k] for row in r["history"]] for k in KEYS} for s, r in zip(seeds, results)},
+        command="python benchmarks/verdict_stability.py " + " ".join(argv or __import__("sys").argv[1:]),
+        git_commit=commit, machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}",
+        started_utc=started, wall_s=round(wall, 1)))
+    print(f"wrote {path} ({wall:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
