@@ -7,9 +7,12 @@ closing chapter calls :func:`table`, which gathers the records of one budget int
 Markdown table; nothing in it is typed by hand. A claim no chapter has recorded at
 that budget says so, and which chapter would record it.
 
-Statuses, from the numbers (:func:`status_from`): ``reproduces`` (every check the
-chapter makes holds), ``partly`` (some do), ``does not reproduce`` (none does), and
-``not tested`` (no chapter tests it yet).
+Statuses, from the numbers: ``reproduces``, ``does not reproduce`` and ``inconclusive``
+(at the seeds it was measured on) from a per-seed statistic and its interval over seeds
+(:mod:`erl_lite.evaluate.verdict`); ``partly`` (:func:`status_from`: some of a chapter's
+checks hold, a claim not yet judged with intervals), and ``not tested`` (no chapter tests it
+yet). A record says its seeds, its interval and where its numbers come from (computed in
+this build, or read from ``results/`` with their commit and machine).
 """
 from __future__ import annotations
 
@@ -21,8 +24,10 @@ from pathlib import Path
 from .config import get_budget
 from .runs import default_root, write_json
 
-STATUSES = ("reproduces", "partly", "does not reproduce", "not tested")
-STATUS_MARKS = {"reproduces": "yes", "partly": "partly", "does not reproduce": "no", "not tested": "not tested"}
+STATUSES = ("reproduces", "inconclusive", "partly", "does not reproduce", "not tested")
+STATUS_MARKS = {"reproduces": "yes", "inconclusive": "inconclusive", "partly": "partly", "does not reproduce": "no",
+                "not tested": "not tested"}
+COMPUTED = "computed in this build"
 
 
 @dataclass(frozen=True)
@@ -102,13 +107,18 @@ def scoreboard_dir(budget: str | None = None) -> Path:
     return default_root() / "scoreboard" / get_budget(budget)
 
 
-def record(claim: str, status: str, measured: str, budget: str | None = None):
+def record(claim: str, status: str, measured: str, budget: str | None = None, *, seeds: str = "",
+           interval: str = "", source: str = COMPUTED):
     """Record a chapter's verdict on ``claim`` and return it as Markdown to display.
 
     Args:
         claim: a key of :data:`CLAIMS`.
-        status: one of :data:`STATUSES`, computed from the numbers (:func:`status_from`).
+        status: one of :data:`STATUSES`, computed from the numbers (:mod:`erl_lite.evaluate.verdict`,
+            or :func:`status_from`).
         measured: the numbers the status rests on, in words (Markdown).
+        seeds: the seeds of the main check, in words ("0-2 per maze").
+        interval: the main check's estimate and interval, in words.
+        source: where the numbers come from (:data:`COMPUTED`, or the ``results/`` folder, commit and machine).
     """
     from IPython.display import Markdown
 
@@ -119,7 +129,8 @@ def record(claim: str, status: str, measured: str, budget: str | None = None):
     budget = get_budget(budget)
     scoreboard_dir(budget).mkdir(parents=True, exist_ok=True)
     write_json(scoreboard_dir(budget) / f"{claim}.json",
-               dict(claim=claim, status=status, measured=measured, budget=budget,
+               dict(claim=claim, status=status, measured=measured, budget=budget, seeds=seeds, interval=interval,
+                    source=source,
                     chapter=CLAIMS[claim].chapter, recorded_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
     return Markdown(f"**Scoreboard, {CLAIMS[claim].label}: {status}.** {measured}")
 
@@ -138,17 +149,22 @@ def load_records(budget: str | None = None) -> dict[str, dict]:
 def table(budget: str | None = None) -> str:
     """The scoreboard of ``budget`` as a Markdown table, one row per claim of :data:`CLAIMS`."""
     records = load_records(budget)
-    rows = ["| paper | claim | reproduces? | what we measured | chapter |", "|---|---|---|---|---|"]
+    rows = ["| paper | claim | reproduces? | seeds and interval | what we measured | from | chapter |",
+            "|---|---|---|---|---|---|---|"]
     for key, c in CLAIMS.items():
         link = f"{{doc}}`{c.title} <{c.chapter}>`" if c.chapter else "none yet"
         if key in records:
             r = records[key]
             verdict, measured = STATUS_MARKS[r["status"]], r["measured"]
+            spread = "; ".join(x for x in (r.get("seeds", ""), r.get("interval", "")) if x) or "not given"
+            source = r.get("source", "") or COMPUTED
         elif c.chapter is None:
-            verdict, measured = STATUS_MARKS["not tested"], "no chapter tests this claim yet"
+            verdict, measured, spread, source = STATUS_MARKS["not tested"], "no chapter tests this claim yet", "", ""
         else:
             verdict, measured = "not recorded", f"execute the chapter at the `{get_budget(budget)}` budget"
-        rows.append(f"| {c.label} | {c.claim} | **{verdict}** | {measured.replace('|', '/')} | {link} |")
+            spread = source = ""
+        cells = [c.label, c.claim, f"**{verdict}**", spread, measured, source, link]
+        rows.append("| " + " | ".join(x.replace("|", "/") for x in cells) + " |")
     return "\n".join(rows)
 
 

@@ -1,0 +1,105 @@
+"""The verdict-stability study: does Figure 3's verdict hold under other seeds and other numerics?
+
+``benchmarks/verdict_stability.py`` trains each gridworld's default run of Algorithm 1 for seeds 0-9
+together, for the paper's 7,000 updates, once with torch's native CPU kernels and once under
+``ATEN_CPU_CAPABILITY=default`` (its non-vectorised kernels, other bits from ``tanh``), and stores every
+seed's history in ``results/stability/<maze>-<kernels>.json``. A run of u updates is the first u updates
+of a longer one, so each file gives every seed's result at every budget up to 7,000 (:func:`outcomes`).
+:func:`table` computes Figure 3's per-maze verdict (:mod:`erl_lite.evaluate.fig3`) for every group of
+seeds (0-4, 5-9, 0-9), kernels and budget, and :func:`agreement` asks what the issue asks of a budget:
+do the variations (seeds 0-4 against 5-9; native against default kernels) give the same class, each
+estimate inside the other's interval?
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..envs.gridworld import GridWorld
+from . import fig3
+from . import verdict as V
+
+GROUPS = {"seeds 0-4": tuple(range(5)), "seeds 5-9": tuple(range(5, 10)), "seeds 0-9": tuple(range(10))}
+
+
+def load(folder: str | Path) -> dict:
+    """{(maze, kernels): the study file's dict} of every ``<maze>-<kernels>.json`` in ``folder``."""
+    out = {}
+    for path in sorted(Path(folder).glob("*-*.json")):
+        data = json.loads(path.read_text())
+        if "histories" in data:
+            out[data["maze"], data["kernels"]] = data
+    return out
+
+
+def outcomes(data: dict, budget: int) -> dict:
+    """{seed: (dynamics rank at ``budget``, reach so far at ``budget`` as a fraction of the furthest)}."""
+    furthest = GridWorld.from_name(data["maze"]).distances(GridWorld.from_name(data["maze"]).start).max()
+    out = {}
+    for seed, h in data["histories"].items():
+        updates = np.asarray(h["update"])
+        if budget not in updates:
+            raise ValueError(f"{data['maze']}: no history row at update {budget} (rows every "
+                             f"{updates[0]} updates up to {updates[-1]})")
+        upto = updates <= budget
+        out[int(seed)] = (float(np.asarray(h["dynamics_rank"])[updates == budget][0]),
+                          float(np.asarray(h["reach"])[upto].max() / furthest))
+    return out
+
+
+def group_verdict(data: dict, budget: int, seeds) -> V.Verdict:
+    """Figure 3's verdict on one maze from ``seeds`` of a study file at ``budget`` updates."""
+    got = outcomes(data, budget)
+    missing = [s for s in seeds if s not in got]
+    if missing:
+        raise ValueError(f"{data['maze']}: seeds {missing} are not in the study file")
+    return fig3.maze_verdict([got[s][0] for s in seeds], [got[s][1] for s in seeds])
+
+
+def table(study: dict, budgets: dict) -> list[dict]:
+    """One row per (maze, kernels, budget, group): ``budgets`` {maze: [updates, ...]}."""
+    rows = []
+    for (maze, kernels), data in sorted(study.items()):
+        for budget in budgets.get(maze, ()):
+            for group, seeds in GROUPS.items():
+                if all(str(s) in data["histories"] for s in seeds):
+                    rows.append(dict(maze=maze, kernels=kernels, budget=budget, group=group,
+                                     verdict=group_verdict(data, budget, seeds)))
+    return rows
+
+
+def _agree(a: V.Verdict, b: V.Verdict) -> bool:
+    return a.status == b.status and b.low <= a.estimate <= b.high and a.low <= b.estimate <= a.high
+
+
+def agreement(rows: list[dict]) -> list[dict]:
+    """Per (maze, budget): do seeds 0-4 and 5-9 agree under each kernels, and do the kernels agree on
+    seeds 0-9 (same class, each estimate inside the other's interval)?"""
+    by = {(r["maze"], r["kernels"], r["budget"], r["group"]): r["verdict"] for r in rows}
+    out = []
+    for maze, budget in sorted({(r["maze"], r["budget"]) for r in rows}):
+        kernels = sorted({k for m, k, b, _ in by if (m, b) == (maze, budget)})
+        row = dict(maze=maze, budget=budget)
+        for k in kernels:
+            a, b = by.get((maze, k, budget, "seeds 0-4")), by.get((maze, k, budget, "seeds 5-9"))
+            row[f"seeds agree ({k})"] = None if a is None or b is None else _agree(a, b)
+        if len(kernels) == 2:
+            a, b = (by.get((maze, k, budget, "seeds 0-9")) for k in kernels)
+            row["kernels agree"] = None if a is None or b is None else _agree(a, b)
+        out.append(row)
+    return out
+
+
+def report(study: dict, budgets: dict | None = None) -> str:
+    """The study as text: every group's verdict at the book's and the paper's budget, then the agreements."""
+    from .. import config as C
+
+    if budgets is None:
+        budgets = {m: sorted({C.BUDGET_UPDATES_BY_MAZE["book"][m], C.BUDGET_UPDATES["paper"]}) for m, _ in study}
+    rows = table(study, budgets)
+    lines = [f"{r['maze']:9s} {r['kernels']:8s} {r['budget']:5d} {r['group']:10s} {r['verdict'].label:25s} "
+             f"{r['verdict'].describe()}" for r in rows]
+    lines += [", ".join(f"{k} {v}" for k, v in a.items()) for a in agreement(rows)]
+    return "\n".join(lines)

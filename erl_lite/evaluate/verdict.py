@@ -1,0 +1,142 @@
+"""Verdicts from one statistic per seed, with an interval over seeds.
+
+Training here is chaotic: another seed, CPU or kernel gives another run. So a claim is judged on
+one number per seed, and the verdict comes from an interval over the seeds, not from their mean:
+
+* **a rate** (:func:`rate_verdict`), for a claim about each run (Figure 3: "the representation orders
+  the maze"): how many of the n seeds do it, and the Wilson score interval of that fraction
+  (:func:`wilson`, from ``scipy.stats.binomtest``). It stays inside [0, 1] and, unlike a bootstrap of
+  the seeds, does not collapse to [1, 1] when every seed succeeds: 3 of 3 seeds is [0.44, 1] at 95 %.
+  The paper shows single runs, so its claim is read as "a run does this": it **reproduces** when the
+  interval lies above :data:`MOST` (more than half the runs do it), **does not reproduce** when it lies
+  below, and is **inconclusive at n seeds** otherwise;
+* **a mean** (:func:`mean_verdict`), for a comparison (ours minus a baseline, per seed): the
+  percentile bootstrap interval of the mean over seeds (``scipy.stats.bootstrap``, a fixed generator
+  so the book's numbers repeat), above or below a margin.
+
+An inconclusive verdict says how many seeds would decide it if the measured rate (or mean and spread)
+held: :attr:`Verdict.seeds_needed`. Several checks of one claim (three mazes) combine with
+:func:`all_of`. scipy rather than rliable: each verdict is one task's per-seed values, where rliable's
+stratified bootstrap over tasks is scipy's bootstrap, and rliable would bring arch, pandas and seaborn.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+CONFIDENCE = 0.95
+"""Coverage of every interval of the book."""
+MOST = 0.5
+"""The rate a claim about each run must be shown to exceed: more than half the runs."""
+REPRODUCES, FAILS, INCONCLUSIVE = "reproduces", "does not reproduce", "inconclusive"
+CLASSES = (REPRODUCES, FAILS, INCONCLUSIVE)
+MAX_SEEDS = 10_000
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A verdict on n per-seed values: its class, the estimate and its interval."""
+
+    status: str
+    """one of :data:`CLASSES`"""
+    estimate: float
+    """the rate (successes / n) or the mean"""
+    low: float
+    high: float
+    """the interval at :data:`CONFIDENCE`"""
+    n: int
+    """seeds"""
+    successes: int | None = None
+    """a rate: how many seeds succeed (None for a mean)"""
+    seeds_needed: int | None = None
+    """inconclusive: the fewest seeds at which the measured rate (mean and spread) would decide; None if
+    decided, or if no number of seeds would (a rate exactly at the threshold, a mean exactly at the margin)"""
+
+    @property
+    def label(self) -> str:
+        """``reproduces``, ``does not reproduce`` or ``inconclusive at n seeds``."""
+        return f"{INCONCLUSIVE} at {self.n} seeds" if self.status == INCONCLUSIVE else self.status
+
+    def describe(self, digits: int = 2) -> str:
+        """The numbers, in words: ``7 of 10 seeds (95 % interval 0.40-0.89)`` or ``0.12 (95 % interval ...)``."""
+        ci = f"{CONFIDENCE:.0%} interval {self.low:.{digits}f} to {self.high:.{digits}f}"
+        head = (f"{self.successes} of {self.n} seeds" if self.successes is not None
+                else f"{self.estimate:+.{digits}f} over {self.n} seeds")
+        tail = "" if self.seeds_needed is None else f"; about {self.seeds_needed} seeds would decide it"
+        return f"{head} ({ci}{tail})"
+
+
+def wilson(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """The Wilson score interval of ``successes`` out of ``n`` (``scipy.stats.binomtest``'s)."""
+    from scipy.stats import binomtest
+
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n >= 1, got {successes} of {n}")
+    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def _rate_class(low: float, high: float, threshold: float) -> str:
+    return REPRODUCES if low > threshold else FAILS if high < threshold else INCONCLUSIVE
+
+
+def seeds_to_decide_rate(rate: float, threshold: float = MOST, confidence: float = CONFIDENCE) -> int | None:
+    """The fewest seeds n at which round(rate * n) successes give a Wilson interval that excludes ``threshold``;
+    None if none up to :data:`MAX_SEEDS` does (``rate`` at the threshold)."""
+    if not 0.0 <= rate <= 1.0:
+        raise ValueError(f"rate must be in [0, 1], got {rate}")
+    n = 1
+    while n <= MAX_SEEDS:
+        if _rate_class(*wilson(round(rate * n), n, confidence), threshold) != INCONCLUSIVE:
+            return n
+        n = n + 1 if n < 200 else int(n * 1.1)
+    return None
+
+
+def rate_verdict(per_seed: Sequence[bool], threshold: float = MOST, confidence: float = CONFIDENCE) -> Verdict:
+    """The verdict on a claim about each run from whether each seed's run does it ([n] booleans)."""
+    ok = [bool(x) for x in per_seed]
+    if not ok:
+        raise ValueError("rate_verdict needs at least one seed")
+    k, n = sum(ok), len(ok)
+    low, high = wilson(k, n, confidence)
+    status = _rate_class(low, high, threshold)
+    needed = seeds_to_decide_rate(k / n, threshold, confidence) if status == INCONCLUSIVE else None
+    return Verdict(status, k / n, low, high, n, successes=k, seeds_needed=needed)
+
+
+def mean_verdict(values: Sequence[float], margin: float = 0.0, confidence: float = CONFIDENCE,
+                 resamples: int = 9_999) -> Verdict:
+    """The verdict on "the mean of ``values`` ([n] per-seed numbers) exceeds ``margin``": the percentile
+    bootstrap interval of the mean over seeds, above the margin (reproduces), below it (does not), or
+    across it (inconclusive; ``seeds_needed`` from the normal approximation, (z sd / |mean - margin|)^2)."""
+    from scipy.stats import bootstrap, norm
+
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or x.size < 2 or not np.isfinite(x).all():
+        raise ValueError(f"mean_verdict needs at least two finite per-seed values, got {values!r}")
+    mean = float(x.mean())
+    if np.ptp(x) == 0.0:  # every seed the same: the bootstrap has no spread to resample
+        low = high = mean
+    else:
+        ci = bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=resamples, method="percentile",
+                       rng=np.random.default_rng(0)).confidence_interval
+        low, high = float(ci.low), float(ci.high)
+    status = _rate_class(low, high, margin)
+    needed = None
+    if status == INCONCLUSIVE and mean != margin:
+        z = norm.ppf(0.5 + confidence / 2)
+        needed = max(x.size + 1, math.ceil((z * x.std(ddof=1) / abs(mean - margin)) ** 2))
+    return Verdict(status, mean, low, high, int(x.size), seeds_needed=needed)
+
+
+def all_of(verdicts: Sequence[Verdict]) -> str:
+    """The class of a claim that needs every check: reproduces if all do, does not reproduce if any does
+    not, else inconclusive."""
+    statuses = [v.status for v in verdicts]
+    if not statuses:
+        raise ValueError("all_of needs at least one verdict")
+    return REPRODUCES if all(s == REPRODUCES for s in statuses) else FAILS if FAILS in statuses else INCONCLUSIVE

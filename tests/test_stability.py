@@ -1,0 +1,51 @@
+"""The stability study's reading of its files: outcomes at a budget, verdicts per group, agreement."""
+import json
+
+import pytest
+
+from erl_lite.envs.gridworld import GridWorld
+from erl_lite.evaluate import fig3, stability
+from erl_lite.evaluate import verdict as V
+
+
+def study_file(maze, kernels, finals, reach_at=50):
+    """Seeds 0-9: rank 0 at update 50, ``finals[seed]`` at 100; reach ``reach_at`` steps at 50, 0 at 100."""
+    return dict(maze=maze, kernels=kernels, histories={
+        str(s): dict(update=[50, 100], dynamics_rank=[0.0, r], reach=[reach_at, 0]) for s, r in enumerate(finals)})
+
+
+def test_outcomes_are_the_rank_at_the_budget_and_the_best_reach_up_to_it():
+    env = GridWorld.from_name("umaze")
+    furthest = env.distances(env.start).max()
+    data = study_file("umaze", "AVX2", [0.95] * 10, reach_at=int(furthest))
+    got = stability.outcomes(data, 100)
+    assert got[3] == (0.95, 1.0)
+    assert stability.outcomes(data, 50)[3] == (0.0, 1.0)
+    with pytest.raises(ValueError):
+        stability.outcomes(data, 75)
+
+
+def test_seeds_and_kernels_agree_only_with_the_same_class_and_each_estimate_in_the_other_interval(tmp_path):
+    furthest = int(GridWorld.from_name("umaze").distances(GridWorld.from_name("umaze").start).max())
+    good = study_file("umaze", "AVX2", [0.99] * 10, furthest)
+    half = study_file("umaze", "DEFAULT", [0.99] * 5 + [0.3] * 5, furthest)
+    for i, d in enumerate((good, half)):
+        (tmp_path / f"umaze-{i}.json").write_text(json.dumps(d))
+    study = stability.load(tmp_path)
+    rows = stability.table(study, {"umaze": [100]})
+    by = {(r["kernels"], r["group"]): r["verdict"] for r in rows}
+    assert by["AVX2", "seeds 0-9"].status == V.REPRODUCES
+    assert by["DEFAULT", "seeds 0-4"].status == V.REPRODUCES and by["DEFAULT", "seeds 5-9"].status == V.FAILS
+    (agree,) = stability.agreement(rows)
+    assert agree["seeds agree (AVX2)"] is True
+    assert agree["seeds agree (DEFAULT)"] is False
+    assert agree["kernels agree"] is False
+    assert "inconclusive at 10 seeds" in stability.report(study, {"umaze": [100]})
+
+
+def test_a_seed_orders_the_maze_only_with_both_rank_and_reach():
+    assert fig3.seed_orders_maze(0.9, 0.95)
+    assert not fig3.seed_orders_maze(0.99, 0.9)
+    assert not fig3.seed_orders_maze(0.89, 1.0)
+    status, per = fig3.verdict({"umaze": ([0.99] * 5, [1.0] * 5), "tmaze": ([0.99] * 3, [1.0] * 3)})
+    assert status == V.INCONCLUSIVE and per["umaze"].status == V.REPRODUCES

@@ -1,0 +1,66 @@
+"""Verdicts over seeds: the Wilson interval against its closed form, the classes at their edges."""
+import math
+
+import numpy as np
+import pytest
+
+from erl_lite.evaluate import verdict as V
+
+
+def wilson_closed_form(k, n, z=1.959963984540054):
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@pytest.mark.parametrize("k,n", [(0, 3), (3, 3), (4, 5), (7, 10), (10, 10), (13, 40)])
+def test_the_wilson_interval_is_its_closed_form_and_stays_in_the_unit_interval(k, n):
+    low, high = V.wilson(k, n)
+    assert (low, high) == pytest.approx(wilson_closed_form(k, n), abs=1e-12)
+    assert 0.0 <= low <= k / n <= high <= 1.0
+
+
+def test_a_rate_reproduces_only_when_its_interval_lies_above_one_half():
+    assert V.rate_verdict([True] * 3).status == V.INCONCLUSIVE  # 3 of 3: [0.44, 1]
+    assert V.rate_verdict([True] * 5).status == V.REPRODUCES  # 5 of 5: [0.57, 1]
+    assert V.rate_verdict([True] * 8 + [False] * 2).status == V.INCONCLUSIVE  # [0.49, 0.94]
+    assert V.rate_verdict([True] * 9 + [False]).status == V.REPRODUCES
+    assert V.rate_verdict([False] * 5).status == V.FAILS
+    v = V.rate_verdict([True, False, True, True])
+    assert (v.successes, v.n, v.estimate) == (3, 4, 0.75)
+    assert v.label == "inconclusive at 4 seeds"
+    with pytest.raises(ValueError):
+        V.rate_verdict([])
+
+
+def test_the_seeds_needed_are_the_fewest_at_which_the_measured_rate_decides():
+    for rate in (0.7, 0.8, 0.25):
+        n = V.seeds_to_decide_rate(rate)
+        decided = [V.rate_verdict([True] * round(rate * m) + [False] * (m - round(rate * m))).status != V.INCONCLUSIVE
+                   for m in range(1, n + 1)]
+        assert decided[-1] and not any(decided[:-1])
+    assert V.seeds_to_decide_rate(0.5) is None
+    assert V.rate_verdict([True] * 5 + [False] * 5).seeds_needed is None
+
+
+def test_a_mean_is_decided_by_its_bootstrap_interval_against_the_margin():
+    clear = V.mean_verdict([0.10, 0.20, 0.15, 0.05, 0.12])
+    assert clear.status == V.REPRODUCES and clear.low <= clear.estimate <= clear.high
+    assert V.mean_verdict([-0.1, -0.2, -0.15]).status == V.FAILS
+    unclear = V.mean_verdict([0.3, -0.2, 0.1, -0.1, 0.05])
+    assert unclear.status == V.INCONCLUSIVE and unclear.seeds_needed > 5
+    assert V.mean_verdict([0.3, -0.2, 0.1, -0.1, 0.05]) == unclear  # a fixed generator: the same numbers again
+    assert V.mean_verdict([1.0, 1.0, 1.0], margin=0.5).status == V.REPRODUCES  # no spread: the interval is the point
+    assert V.mean_verdict([0.2, 0.3, 0.25], margin=0.5).status == V.FAILS
+    with pytest.raises(ValueError):
+        V.mean_verdict([0.1])
+    with pytest.raises(ValueError):
+        V.mean_verdict([0.1, np.nan])
+
+
+def test_a_claim_of_several_checks_reproduces_only_if_every_check_does():
+    yes, no, maybe = V.rate_verdict([True] * 5), V.rate_verdict([False] * 5), V.rate_verdict([True] * 3)
+    assert V.all_of([yes, yes]) == V.REPRODUCES
+    assert V.all_of([yes, maybe]) == V.INCONCLUSIVE
+    assert V.all_of([yes, maybe, no]) == V.FAILS
