@@ -13,4 +13,5 @@ chapters:
   - file: book/09_continuous
   - file: book/10_reward_shaping
   - file: book/11_skills_vs_options
+  - file: book/appendix_stability
   - file: book/scoreboard

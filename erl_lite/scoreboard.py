@@ -38,6 +38,8 @@ class Claim:
     claim: str
     chapter: str | None
     title: str = ""
+    own: bool = False
+    """the book's own question (a later baseline, a simpler body), not a claim of the paper"""
 
 
 CLAIMS: dict[str, Claim] = {
@@ -47,9 +49,9 @@ CLAIMS: dict[str, Claim] = {
                           "the far part of the maze in the non-uniform prior", "02_contrastive",
                           "Representations from contrastive losses"),
     "allo": Claim("Baseline: ALLO", "ALLO (Gomez et al., 2024) recovers the Laplacian's eigenvectors one by one, "
-                  "in order, and their eigenvalues, from the random walks Lap-rep learns a rotation of their span from "
+                  "in order, and their eigenvalues, from the same random walks as Lap-rep "
                   "(uniform prior; not a claim of the paper: a later baseline)", "02_contrastive",
-                  "Representations from contrastive losses"),
+                  "Representations from contrastive losses", own=True),
     "fig3": Claim("Figure 3", "Algorithm 1 explores from $s_0$ and its representation orders the states by "
                   "their distance from $s_0$ in all three mazes", "06_progression", "Progressive exploration"),
     "fig4": Claim("Figure 4", "as features of a linear critic, ours (non-uniform prior) beats Lap-rep in the same "
@@ -58,12 +60,14 @@ CLAIMS: dict[str, Claim] = {
                   "Evaluating the representation"),
     "allo_eval": Claim("Figures 4, 5 against ALLO", "ours (non-uniform prior) beats ALLO in the same prior, as a "
                        "linear critic's features and for control (not a claim of the paper: does its claim against "
-                       "Lap-rep survive the later baseline?)", "08_evaluation", "Evaluating the representation"),
+                       "Lap-rep survive the later baseline?)", "08_evaluation", "Evaluating the representation",
+                       own=True),
     "allo_shaping": Claim("Figure 7 against ALLO", "a reward from ours (non-uniform prior) guides the gridworld "
                           "agent to the goal better than one from ALLO in the same prior (not a claim of the "
-                          "paper)", "10_reward_shaping", "Reward shaping"),
+                          "paper)", "10_reward_shaping", "Reward shaping", own=True),
     "fig6_pointmaze": Claim("Figure 6 (PointMaze)", "the representation of a continuous U-maze captures the U "
-                            "(not in the paper: the book's simpler body)", "09_continuous", "Continuous control"),
+                            "(not in the paper: the book's simpler body)", "09_continuous", "Continuous control",
+                            own=True),
     "fig6_antmaze": Claim("Figure 6 (AntMaze)", "the representation learned by the ant captures the U",
                           "09_continuous", "Continuous control"),
     "fig7": Claim("Figure 7 (gridworlds)", "a reward from distances in our representation guides an agent to a "
@@ -72,7 +76,7 @@ CLAIMS: dict[str, Claim] = {
     "fig7_pointmaze": Claim("Figure 7 (PointMaze)", "with a soft actor-critic in a continuous U, a reward from "
                             "distances in our representation guides the agent to the goal, where sparse, L2 and "
                             "Lap-rep rewards fail (the paper's panel is AntMaze)", "10_reward_shaping",
-                            "Reward shaping"),
+                            "Reward shaping", own=True),
     "fig7_antmaze": Claim("Figure 7 (AntMaze)", "the paper's own panel: SAC with a reward from distances in our "
                           "representation reaches the goal behind the wall, where sparse, L2 and Lap-rep rewards "
                           "fail", "10_reward_shaping", "Reward shaping"),
@@ -81,7 +85,7 @@ CLAIMS: dict[str, Claim] = {
     "fig8_pointmaze": Claim("Figure 8 (PointMaze)", "in a continuous U, a high-level policy over our frozen skills "
                             "reaches the goal under a sparse reward, one over Deep Covering Options (DDPG) does not "
                             "(the paper's panel is AntMaze)", "11_skills_vs_options",
-                            "Skills against Deep Covering Options"),
+                            "Skills against Deep Covering Options", own=True),
     "fig8_antmaze": Claim("Figure 8 (AntMaze)", "a high-level policy over our frozen AntMaze skills reaches the goal "
                           "under a sparse reward, Deep Covering Options do not", "11_skills_vs_options",
                           "Skills against Deep Covering Options"),
@@ -146,12 +150,15 @@ def load_records(budget: str | None = None) -> dict[str, dict]:
     return out
 
 
-def table(budget: str | None = None) -> str:
-    """The scoreboard of ``budget`` as a Markdown table, one row per claim of :data:`CLAIMS`."""
+def table(budget: str | None = None, own: bool = False) -> str:
+    """The scoreboard of ``budget`` as a Markdown table, one row per claim of :data:`CLAIMS` in the paper's
+    order: the paper's claims, or (``own``) the book's own questions."""
     records = load_records(budget)
     rows = ["| paper | claim | reproduces? | seeds and interval | what we measured | from | chapter |",
             "|---|---|---|---|---|---|---|"]
     for key, c in CLAIMS.items():
+        if c.own != own:
+            continue
         link = f"{{doc}}`{c.title} <{c.chapter}>`" if c.chapter else "none yet"
         if key in records:
             r = records[key]
@@ -178,11 +185,14 @@ def chapter_results(chapter: str, budget: str | None = None) -> str:
     return f"In numbers, at the `{get_budget(budget)}` budget (the book's scoreboard rows):\n\n" + "\n".join(lines)
 
 
-def counts(budget: str | None = None) -> dict[str, int]:
-    """{status: number of claims} at ``budget`` (claims without a chapter count as not tested)."""
+def counts(budget: str | None = None, own: bool = False) -> dict[str, int]:
+    """{status: number of claims} at ``budget`` (claims without a chapter count as not tested): the paper's
+    claims, or (``own``) the book's own questions."""
     records = load_records(budget)
     out = dict.fromkeys(STATUSES, 0)
     for key, c in CLAIMS.items():
+        if c.own != own:
+            continue
         if key in records:
             out[records[key]["status"]] += 1
         elif c.chapter is None:

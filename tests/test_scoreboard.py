@@ -34,12 +34,17 @@ def test_record_is_written_per_budget_and_gathered(store):
     assert "**not recorded**" in next(r for r in smoke.splitlines() if r.startswith("| Figure 3 |"))
     counts = scoreboard.counts("book")
     assert counts["partly"] == 1 and counts["reproduces"] == 0
-    assert counts["not tested"] == sum(c.chapter is None for c in scoreboard.CLAIMS.values())
+    assert counts["not tested"] == sum(c.chapter is None and not c.own for c in scoreboard.CLAIMS.values())
+    scoreboard.record("allo", "inconclusive", "cosines", budget="book", seeds="0-2", interval="[0.9, 1.0]")
+    assert scoreboard.counts("book") == counts and scoreboard.counts("book", own=True)["inconclusive"] == 1
+    row = next(r for r in scoreboard.table("book", own=True).splitlines() if r.startswith("| Baseline: ALLO |"))
+    assert "**inconclusive**" in row and "0-2; [0.9, 1.0]" in row and scoreboard.COMPUTED in row
 
 
 def test_every_claim_has_one_row_and_untested_claims_say_so(store):
-    rows = [r for r in scoreboard.table("book").splitlines()[2:]]
+    rows = scoreboard.table("book").splitlines()[2:] + scoreboard.table("book", own=True).splitlines()[2:]
     assert len(rows) == len(scoreboard.CLAIMS)
+    assert not any(r.startswith("| Baseline: ALLO |") for r in scoreboard.table("book").splitlines())
     for key, claim in scoreboard.CLAIMS.items():
         if claim.chapter is None:
             assert any(r.startswith(f"| {claim.label} |") and "**not tested**" in r for r in rows)

@@ -49,3 +49,17 @@ def test_a_seed_orders_the_maze_only_with_both_rank_and_reach():
     assert not fig3.seed_orders_maze(0.89, 1.0)
     status, per = fig3.verdict({"umaze": ([0.99] * 5, [1.0] * 5), "tmaze": ([0.99] * 3, [1.0] * 3)})
     assert status == V.INCONCLUSIVE and per["umaze"].status == V.REPRODUCES
+
+
+def test_the_rate_curve_counts_the_seeds_that_order_the_maze_at_each_budget():
+    furthest = int(GridWorld.from_name("umaze").distances(GridWorld.from_name("umaze").start).max())
+    # seed s reaches rank 0.99 from update 100 * (s + 1) on; every seed has explored the whole maze
+    data = dict(maze="umaze", kernels="AVX2", histories={
+        str(s): dict(update=list(range(100, 1100, 100)),
+                     dynamics_rank=[0.99 if u >= 100 * (s + 1) else 0.5 for u in range(100, 1100, 100)],
+                     reach=[furthest] * 10) for s in range(10)})
+    curve = stability.rate_curve(data, every=100)
+    assert curve["rate"].tolist() == [(k + 1) / 10 for k in range(10)]
+    assert (curve["low"] <= curve["rate"]).all() and (curve["rate"] <= curve["high"]).all()
+    # 9 of 10 is the first count whose Wilson interval lies above one half
+    assert stability.decided_from(curve) == 900

@@ -64,3 +64,17 @@ def test_a_claim_of_several_checks_reproduces_only_if_every_check_does():
     assert V.all_of([yes, yes]) == V.REPRODUCES
     assert V.all_of([yes, maybe]) == V.INCONCLUSIVE
     assert V.all_of([yes, maybe, no]) == V.FAILS
+
+
+def test_a_difference_of_two_sets_of_runs_is_decided_by_its_bootstrap_interval():
+    ours, theirs = [0.9, 0.95, 1.0, 0.92], [0.4, 0.5, 0.45]
+    v = V.difference_verdict(ours, theirs, margin=0.1)
+    assert v.status == V.REPRODUCES and v.estimate == pytest.approx(np.mean(ours) - np.mean(theirs))
+    assert v.low <= v.estimate <= v.high
+    assert V.difference_verdict(theirs, ours).status == V.FAILS
+    close = V.difference_verdict([0.5, 0.7, 0.6], [0.55, 0.65, 0.5], margin=0.1)
+    assert close.status == V.INCONCLUSIVE and close.seeds_needed is not None
+    one = V.difference_verdict(ours, [0.4])  # one seed: nothing to resample
+    assert one.status == V.INCONCLUSIVE and "no interval" in one.describe()
+    with pytest.raises(ValueError):
+        V.difference_verdict([], ours)

@@ -103,3 +103,28 @@ def report(study: dict, budgets: dict | None = None) -> str:
              f"{r['verdict'].describe()}" for r in rows]
     lines += [", ".join(f"{k} {v}" for k, v in a.items()) for a in agreement(rows)]
     return "\n".join(lines)
+
+
+def rate_curve(data: dict, seeds=None, every: int = 200) -> dict:
+    """Figure 3's rate over ``seeds`` (default: all) of a study file at every ``every`` updates:
+    {updates [B], rate [B], low [B], high [B], orders [S, B] (each seed: does it order the maze there)}."""
+    seeds = sorted(int(s) for s in data["histories"]) if seeds is None else list(seeds)
+    logged = np.asarray(data["histories"][str(seeds[0])]["update"])
+    budgets = logged[logged % every == 0]
+    orders = np.zeros((len(seeds), len(budgets)), dtype=bool)
+    for j, b in enumerate(budgets):
+        got = outcomes(data, int(b))
+        orders[:, j] = [fig3.seed_orders_maze(*got[s]) for s in seeds]
+    bounds = np.array([V.wilson(int(k), len(seeds)) for k in orders.sum(0)])
+    return dict(updates=budgets, rate=orders.mean(0), low=bounds[:, 0], high=bounds[:, 1], orders=orders,
+                seeds=seeds)
+
+
+def decided_from(curve: dict, threshold: float = V.MOST) -> int | None:
+    """The first update from which the rate's interval stays above ``threshold`` to the end of the
+    study (Figure 3 reproduces at every budget from there on), or None."""
+    above = curve["low"] > threshold
+    if not above[-1]:
+        return None
+    last_below = np.flatnonzero(~above)
+    return int(curve["updates"][0 if last_below.size == 0 else last_below[-1] + 1])

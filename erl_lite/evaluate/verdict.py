@@ -12,7 +12,8 @@ one number per seed, and the verdict comes from an interval over the seeds, not 
   below, and is **inconclusive at n seeds** otherwise;
 * **a mean** (:func:`mean_verdict`), for a comparison (ours minus a baseline, per seed): the
   percentile bootstrap interval of the mean over seeds (``scipy.stats.bootstrap``, a fixed generator
-  so the book's numbers repeat), above or below a margin.
+  so the book's numbers repeat), above or below a margin; :func:`difference_verdict` is the same for
+  the difference of two sets of runs' means (ERL's seeds against an ablation's), each resampled apart.
 
 An inconclusive verdict says how many seeds would decide it if the measured rate (or mean and spread)
 held: :attr:`Verdict.seeds_needed`. Several checks of one claim (three mazes) combine with
@@ -65,6 +66,8 @@ class Verdict:
         ci = f"{CONFIDENCE:.0%} interval {self.low:.{digits}f} to {self.high:.{digits}f}"
         head = (f"{self.successes} of {self.n} seeds" if self.successes is not None
                 else f"{self.estimate:+.{digits}f} over {self.n} seeds")
+        if not np.isfinite(self.low):
+            return f"{head} (no interval: a set of runs with one seed)"
         tail = "" if self.seeds_needed is None else f"; about {self.seeds_needed} seeds would decide it"
         return f"{head} ({ci}{tail})"
 
@@ -131,6 +134,35 @@ def mean_verdict(values: Sequence[float], margin: float = 0.0, confidence: float
         z = norm.ppf(0.5 + confidence / 2)
         needed = max(x.size + 1, math.ceil((z * x.std(ddof=1) / abs(mean - margin)) ** 2))
     return Verdict(status, mean, low, high, int(x.size), seeds_needed=needed)
+
+
+def difference_verdict(a: Sequence[float], b: Sequence[float], margin: float = 0.0,
+                       confidence: float = CONFIDENCE, resamples: int = 9_999) -> Verdict:
+    """The verdict on "mean(a) - mean(b) exceeds ``margin``" for two sets of runs ([n_a], [n_b] per-seed
+    values): the percentile bootstrap interval of the difference, each set resampled on its own. A set of
+    one seed has no spread to resample: inconclusive, with no interval. ``seeds_needed``: seeds per set
+    at which the measured spreads would decide, z^2 (sd_a^2 + sd_b^2) / (difference - margin)^2."""
+    from scipy.stats import bootstrap, norm
+
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.ndim != 1 or y.ndim != 1 or not x.size or not y.size or not (np.isfinite(x).all() and np.isfinite(y).all()):
+        raise ValueError(f"difference_verdict needs finite per-seed values in both sets, got {a!r} and {b!r}")
+    diff, n = float(x.mean() - y.mean()), int(min(x.size, y.size))
+    if min(x.size, y.size) < 2:
+        return Verdict(INCONCLUSIVE, diff, float("nan"), float("nan"), n)
+    if np.ptp(x) == 0.0 and np.ptp(y) == 0.0:
+        low = high = diff
+    else:
+        ci = bootstrap((x, y), lambda u, v, axis: u.mean(axis) - v.mean(axis), confidence_level=confidence,
+                       n_resamples=resamples, method="percentile", vectorized=True,
+                       rng=np.random.default_rng(0)).confidence_interval
+        low, high = float(ci.low), float(ci.high)
+    status = _rate_class(low, high, margin)
+    needed = None
+    if status == INCONCLUSIVE and diff != margin:
+        z = norm.ppf(0.5 + confidence / 2)
+        needed = max(n + 1, math.ceil(z * z * (x.var(ddof=1) + y.var(ddof=1)) / (diff - margin) ** 2))
+    return Verdict(status, diff, low, high, n, seeds_needed=needed)
 
 
 def all_of(verdicts: Sequence[Verdict]) -> str:
