@@ -78,3 +78,23 @@ def test_a_difference_of_two_sets_of_runs_is_decided_by_its_bootstrap_interval()
     assert one.status == V.INCONCLUSIVE and "no interval" in one.describe()
     with pytest.raises(ValueError):
         V.difference_verdict([], ours)
+
+
+def test_the_ablation_verdicts_compare_erl_with_beta_zero_per_maze():
+    from erl_lite.evaluate import fig9_fig10
+
+    def runs(reach, rank):
+        return {s: {"reach_fraction": a, "dynamics_rank": b} for s, (a, b) in enumerate(zip(reach, rank))}
+
+    summary = {"umaze": {"default": runs([1.0, 1.0, 0.98], [0.99, 0.98, 0.99]),
+                         "ablation": runs([0.5, 0.6, 0.55], [0.97, 0.99, 0.98])},
+               "tmaze": {"default": runs([1.0, 1.0, 1.0], [0.95, 0.96, 0.97]), "ablation": runs([0.6], [0.5])}}
+    status, per = fig9_fig10.verdict(summary, "fig9")
+    assert per["umaze"]["reach_fraction"].status == V.REPRODUCES  # stops short by about 0.44
+    assert per["umaze"]["dynamics_rank"].status == V.FAILS  # the ranks are within 0.05
+    assert per["tmaze"]["reach_fraction"].status == V.INCONCLUSIVE  # one beta' = 0 seed
+    assert status == V.INCONCLUSIVE
+    status10, per10 = fig9_fig10.verdict({"umaze": summary["umaze"]}, "fig10")
+    assert status10 == V.FAILS and list(per10["umaze"]) == ["dynamics_rank"]
+    with pytest.raises(ValueError):
+        fig9_fig10.verdict(summary, "fig11")
