@@ -398,10 +398,13 @@ def test_figure_panels(smoke_figures, monkeypatch, name, rows):
     assert curves[0].get_ylabel() == "episode return"
     for ax, maze in zip(curves, ("umaze", "tmaze", "fourrooms")):
         reps = data[maze]["representations"]
-        *means, ceiling = ax.get_lines()  # one line per representation, then E[V*(s0)]
-        assert len(means) == len(reps)
-        for line, rep in zip(means, reps.values()):
+        *lines, ceiling = ax.get_lines()  # per representation its mean and its seeds' ends, then E[V*(s0)]
+        means = [line for line in lines if not line.get_label().startswith("_")]
+        ends = [line for line in lines if line.get_label().startswith("_")]
+        assert len(means) == len(reps) == len(ends)
+        for line, dots, rep in zip(means, ends, reps.values()):
             np.testing.assert_allclose(line.get_ydata(), np.mean(rep["return"], 0))
+            np.testing.assert_allclose(dots.get_ydata(), np.asarray(rep["return"])[:, -1])  # one dot per seed
         np.testing.assert_allclose(ceiling.get_ydata(), data[maze]["optimal_return"])
     if rows == 2:  # fig4's bottom row: the mean R^2 of V* per representation
         for ax, maze in zip(fig.axes[3:], ("umaze", "tmaze", "fourrooms")):

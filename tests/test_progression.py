@@ -162,11 +162,16 @@ def test_fig3_panels_and_curves(smoke_store):
     assert ax_reach.get_xlabel() == ax_rank.get_xlabel() == "update"
     for ax, value in ((ax_reach, lambda res, env, u: best_reach_until(res, u) / env.distances(env.start).max()),
                       (ax_rank, lambda res, env, u: history_at(res, u, "dynamics_rank"))):
-        assert len(ax.get_lines()) == len(progression.MAZES)
-        for line, maze in zip(ax.get_lines(), progression.MAZES):
+        means = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
+        seed_lines = [line for line in ax.get_lines() if line.get_label().startswith("_")]
+        assert len(means) == len(progression.MAZES)
+        assert len(seed_lines) == len(progression.MAZES) * len(progression.SEEDS)  # a thin line per seed
+        for k, (line, maze) in enumerate(zip(means, progression.MAZES)):
             env, x = GridWorld.from_name(maze), line.get_xdata()
-            mean = [np.mean([value(runs[maze, s], env, u) for s in progression.SEEDS]) for u in x]
-            np.testing.assert_allclose(line.get_ydata(), mean)
+            per_seed = [[value(runs[maze, s], env, u) for u in x] for s in progression.SEEDS]
+            np.testing.assert_allclose(line.get_ydata(), np.mean(per_seed, 0))
+            for thin, y in zip(seed_lines[k * len(progression.SEEDS):], per_seed):
+                np.testing.assert_allclose(thin.get_ydata(), y)
 
 
 def test_fig9_at_smoke(smoke_store):
@@ -182,7 +187,8 @@ def test_fig9_at_smoke(smoke_store):
         assert final["dynamics_rank"] == pytest.approx(history_at(res, last, "dynamics_rank"))
     assert len([ax for ax in fig.axes if "rank" in ax.get_title() and "seed 0" in ax.get_title()]) == 3
     (ax_rank,) = axes_by_ylabel(fig, "dynamics rank")
-    assert [line.get_linestyle() for line in ax_rank.get_lines()] == ["-"] * 3 + ["--"] * 3  # ERL, then beta' = 0
+    means = [line for line in ax_rank.get_lines() if not line.get_label().startswith("_")]
+    assert [line.get_linestyle() for line in means] == ["-"] * 3 + ["--"] * 3  # ERL, then beta' = 0
 
 
 def test_progression_animation_at_smoke(smoke_store):

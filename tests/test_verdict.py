@@ -98,3 +98,13 @@ def test_the_ablation_verdicts_compare_erl_with_beta_zero_per_maze():
     assert status10 == V.FAILS and list(per10["umaze"]) == ["dynamics_rank"]
     with pytest.raises(ValueError):
         fig9_fig10.verdict(summary, "fig11")
+
+
+def test_the_bootstrap_band_of_a_rate_stays_inside_the_seeds_range():
+    ys = np.array([[0.0, 1.0, 1.0], [1.0, 1.0, 0.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]])
+    low, high = V.bootstrap_band(ys)
+    mean = ys.mean(0)
+    assert ((ys.min(0) <= low) & (low <= mean) & (mean <= high) & (high <= ys.max(0))).all()
+    assert (high <= 1.0).all()  # mean 0.8 with sd 0.45: the normal band would reach 1.19
+    one_low, one_high = V.bootstrap_band(ys[:1])
+    assert (one_low == ys[0]).all() and (one_high == ys[0]).all()

@@ -165,6 +165,20 @@ def difference_verdict(a: Sequence[float], b: Sequence[float], margin: float = 0
     return Verdict(status, diff, low, high, n, seeds_needed=needed)
 
 
+def bootstrap_band(ys, confidence: float = CONFIDENCE, resamples: int = 2_000) -> tuple[np.ndarray, np.ndarray]:
+    """The percentile bootstrap interval of the mean over seeds at every point of a curve: ys [S, T] ->
+    (low [T], high [T]). It stays between the seeds' smallest and largest values (inside [0, 1] for a
+    rate), where a normal band (mean +- 1.96 sd / sqrt(S)) spills over; a fixed generator. One seed:
+    the curve itself."""
+    y = np.atleast_2d(np.asarray(ys, dtype=float))
+    if y.shape[0] < 2:
+        return y[0].copy(), y[0].copy()
+    idx = np.random.default_rng(0).integers(0, y.shape[0], size=(resamples, y.shape[0]))  # [B, S]
+    means = np.nanmean(y[idx], axis=1)  # [B, T]
+    tail = 100 * (1 - confidence) / 2
+    return np.nanpercentile(means, tail, axis=0), np.nanpercentile(means, 100 - tail, axis=0)
+
+
 def all_of(verdicts: Sequence[Verdict]) -> str:
     """The class of a claim that needs every check: reproduces if all do, does not reproduce if any does
     not, else inconclusive."""

@@ -16,7 +16,7 @@ import numpy as np
 from ..envs.gridworld import GridWorld
 from ..experiments import get_runs, spec
 from ..metrics import dynamics_rank, reach_so_far
-from ..progression import MAZES, progression_specs, runs_by_maze, snapshot_table
+from ..progression import MAZES, SEEDS, progression_specs, runs_by_maze, snapshot_table
 from ..runs import history_array
 from . import register, style
 
@@ -94,7 +94,7 @@ def fig3(budget: str | None = None):
     ax_reach.set_title("Exploration: furthest BFS\ndistance from $s_0$ reached", fontsize=10)
     ax_rank.set_title("Dynamics-awareness of $\\phi$", fontsize=10)
     ax_rank.legend(fontsize=8, loc="best")
-    curve_fig.suptitle("Seeds 0, 1, 2: mean and 95% band", fontsize=11, fontweight="bold")
+    curve_fig.suptitle(f"Seeds {', '.join(map(str, SEEDS))}: mean, 95% bootstrap band and each seed", fontsize=11, fontweight="bold")
     fig.suptitle("Figure 3: the representation through training\n"
                  "(ERL, non-uniform prior; $s_0$ red square; colour: BFS distance from $s_0$)", fontsize=12)
     data = {m: {s: snapshot_table(r, GridWorld.from_name(m)) for s, r in by_maze[m].items()} for m in MAZES}

@@ -48,7 +48,7 @@ def plot_shaping(axes, results: dict, key: str = "success", ylabel: str = "succe
         for v in res["variants"]:
             x, ys = shaping.on_step_grid(res, v, key, num_points, smooth)
             color, ls = variant_style(v)
-            style.plot_band(ax, x, ys, color, shaping.LABELS[v], ls)
+            style.plot_band(ax, x, ys, color, shaping.LABELS[v], ls, seeds="ends")
         cfg = res["config"]
         env = GridWorld.load(env_name)
         dist = int(env.distances(env.start)[int(res["goal"])])
@@ -123,7 +123,8 @@ def plot_sac(axes, result: dict, num_points: int = 100, smooth: float = 0.9, tit
         for v in result["variants"]:
             x, ys = shaping.on_step_grid(result, v, key, num_points, smooth)
             color, ls = variant_style(v)
-            style.plot_band(ax, x, ys, color, f"{shaping_sac.LABELS[v]} (x{result['scales'][v]:g})", ls)
+            style.plot_band(ax, x, ys, color, f"{shaping_sac.LABELS[v]} (x{result['scales'][v]:g})", ls,
+                            seeds="ends")
         ax.set_xlabel("environment steps per agent")
         if key == "success":
             ax.axhline(1.0, color="k", lw=0.8, ls=(0, (1, 3)))

@@ -82,14 +82,27 @@ def plot_embedding(ax, embedding: np.ndarray, env: GridWorld, values: np.ndarray
     return sc
 
 
-def plot_band(ax, x: np.ndarray, ys: np.ndarray, color: str, label: str, linestyle: str = "-"):
-    """Mean over seeds with a 95% normal confidence band: ys [num_seeds, len(x)]."""
+def plot_band(ax, x: np.ndarray, ys: np.ndarray, color: str, label: str, linestyle: str = "-",
+              seeds: str = "lines"):
+    """Mean over seeds, each seed, and the 95% percentile-bootstrap band of the mean
+    (:func:`erl_lite.evaluate.verdict.bootstrap_band`, inside the seeds' range: a rate's band stays in
+    [0, 1]): ys [num_seeds, len(x)]. ``seeds``: "lines" (a thin line per seed) or "ends" (a dot per seed
+    at the last point, for panels with many curves). Returns the mean."""
+    from ..evaluate.verdict import bootstrap_band
+
     ys = np.atleast_2d(np.asarray(ys, float))
     mean = ys.mean(0)
     ax.plot(x, mean, color=color, label=label, linestyle=linestyle)
     if len(ys) > 1:
-        half = 1.96 * ys.std(0, ddof=1) / np.sqrt(len(ys))
-        ax.fill_between(x, mean - half, mean + half, color=color, alpha=0.2, linewidth=0)
+        if seeds == "lines":
+            for y in ys:
+                ax.plot(x, y, color=color, linestyle=linestyle, lw=0.5, alpha=0.35)
+        elif seeds == "ends":
+            ax.plot(np.full(len(ys), x[-1]), ys[:, -1], "o", color=color, ms=3, alpha=0.6, mfc="none")
+        else:
+            raise ValueError(f"seeds must be 'lines' or 'ends', got {seeds!r}")
+        low, high = bootstrap_band(ys)
+        ax.fill_between(x, low, high, color=color, alpha=0.2, linewidth=0)
     return mean
 
 
