@@ -3,7 +3,7 @@
 Every run comes from :func:`erl_lite.experiments.get_runs`:
 
 * :func:`progression_specs`: the default runs ``spec("erl", maze, seed=s)``, seeds
-  0, 1, 2 on the three mazes (Figure 3; shared with the evaluation chapters);
+  0-4 (:data:`SEEDS`) on the three mazes (Figure 3; shared with the evaluation chapters);
 * :func:`ablation_specs`: ``boredom_weight=0`` in the non-uniform prior (Figure 9)
   and in the uniform prior (Figure 10), with :data:`ABLATION_SEEDS` (3 seeds on the
   U-maze, 1 on the others, to fit the book's time budget).
@@ -23,7 +23,9 @@ from .metrics import dynamics_rank, reach_so_far, spread
 from .runs import history_array
 
 MAZES = ("umaze", "tmaze", "fourrooms")
-SEEDS = (0, 1, 2)
+# Figure 3's seeds: the five the evaluation chapters train anyway (EVAL_BUDGET_SEEDS), so they cost the
+# build nothing more; a rate over three seeds can never be decided (3 of 3 is [0.44, 1] at 95 %).
+SEEDS = (0, 1, 2, 3, 4)
 # The ablations: 3 seeds on the U-maze, 1 on the others (both priors), for the book's time on 2 cores.
 # Not fewer on the U-maze: without boredom in the uniform prior its seeds differ (book budget: dynamics
 # rank 0.999, 0.57, 0.79 for seeds 0, 1, 2), so one seed would decide Figure 10's verdict by chance.
@@ -33,7 +35,7 @@ PRIORS = ("nonuniform", "uniform")
 
 # --- the runs -------------------------------------------------------------------------------
 def progression_specs(budget: str | None = None) -> list[dict]:
-    """The default ERL runs: every maze, seeds 0, 1, 2 (maze-major order)."""
+    """The default ERL runs: every maze, :data:`SEEDS` (maze-major order)."""
     return [spec("erl", m, seed=s, budget=budget) for m in MAZES for s in SEEDS]
 
 

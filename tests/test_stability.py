@@ -43,12 +43,13 @@ def test_seeds_and_kernels_agree_only_with_the_same_class_and_each_estimate_in_t
     assert "inconclusive at 10 seeds" in stability.report(study, {"umaze": [100]})
 
 
-def test_a_seed_orders_the_maze_only_with_both_rank_and_reach():
-    assert fig3.seed_orders_maze(0.9, 0.95)
-    assert not fig3.seed_orders_maze(0.99, 0.9)
-    assert not fig3.seed_orders_maze(0.89, 1.0)
+def test_figure_3s_main_check_is_the_rank_and_the_reach_is_beside_it():
+    assert fig3.seed_orders_maze(0.9) and not fig3.seed_orders_maze(0.89)
+    assert fig3.seed_explores_maze(0.95) and not fig3.seed_explores_maze(0.9)
     status, per = fig3.verdict({"umaze": ([0.99] * 5, [1.0] * 5), "tmaze": ([0.99] * 3, [1.0] * 3)})
-    assert status == V.INCONCLUSIVE and per["umaze"].status == V.REPRODUCES
+    assert status == V.INCONCLUSIVE and per["umaze"]["orders"].status == V.REPRODUCES
+    status, per = fig3.verdict({"umaze": ([0.99] * 5, [0.5] * 5)})  # ordered, but not reached in one batch
+    assert status == V.REPRODUCES and per["umaze"]["explores"].status == V.FAILS
 
 
 def test_the_rate_curve_counts_the_seeds_that_order_the_maze_at_each_budget():

@@ -49,24 +49,27 @@ def outcomes(data: dict, budget: int) -> dict:
     return out
 
 
-def group_verdict(data: dict, budget: int, seeds) -> V.Verdict:
-    """Figure 3's verdict on one maze from ``seeds`` of a study file at ``budget`` updates."""
+def group_verdict(data: dict, budget: int, seeds, check: str = "orders") -> V.Verdict:
+    """Figure 3's verdict on one maze from ``seeds`` of a study file at ``budget`` updates: its main
+    check (``orders``) or the reach beside it (``explores``), :func:`erl_lite.evaluate.fig3.maze_verdicts`."""
     got = outcomes(data, budget)
     missing = [s for s in seeds if s not in got]
     if missing:
         raise ValueError(f"{data['maze']}: seeds {missing} are not in the study file")
-    return fig3.maze_verdict([got[s][0] for s in seeds], [got[s][1] for s in seeds])
+    return fig3.maze_verdicts([got[s][0] for s in seeds], [got[s][1] for s in seeds])[check]
 
 
 def table(study: dict, budgets: dict) -> list[dict]:
-    """One row per (maze, kernels, budget, group): ``budgets`` {maze: [updates, ...]}."""
+    """One row per (maze, kernels, budget, group) with the main check's ``verdict`` and the reach's
+    (``explores``): ``budgets`` {maze: [updates, ...]}."""
     rows = []
     for (maze, kernels), data in sorted(study.items()):
         for budget in budgets.get(maze, ()):
             for group, seeds in GROUPS.items():
                 if all(str(s) in data["histories"] for s in seeds):
                     rows.append(dict(maze=maze, kernels=kernels, budget=budget, group=group,
-                                     verdict=group_verdict(data, budget, seeds)))
+                                     verdict=group_verdict(data, budget, seeds),
+                                     explores=group_verdict(data, budget, seeds, "explores")))
     return rows
 
 
@@ -100,24 +103,27 @@ def report(study: dict, budgets: dict | None = None) -> str:
         budgets = {m: sorted({C.BUDGET_UPDATES_BY_MAZE["book"][m], C.BUDGET_UPDATES["paper"]}) for m, _ in study}
     rows = table(study, budgets)
     lines = [f"{r['maze']:9s} {r['kernels']:8s} {r['budget']:5d} {r['group']:10s} {r['verdict'].label:25s} "
-             f"{r['verdict'].describe()}" for r in rows]
+             f"{r['verdict'].describe()}; reach: {r['explores'].describe()}" for r in rows]
     lines += [", ".join(f"{k} {v}" for k, v in a.items()) for a in agreement(rows)]
     return "\n".join(lines)
 
 
 def rate_curve(data: dict, seeds=None, every: int = 200) -> dict:
-    """Figure 3's rate over ``seeds`` (default: all) of a study file at every ``every`` updates:
-    {updates [B], rate [B], low [B], high [B], orders [S, B] (each seed: does it order the maze there)}."""
+    """Figure 3's main rate over ``seeds`` (default: all) of a study file at every ``every`` updates:
+    {updates [B], rate [B], low [B], high [B], orders [S, B] (each seed: does it order the maze there),
+    explores [S, B] (the reach check beside it)}."""
     seeds = sorted(int(s) for s in data["histories"]) if seeds is None else list(seeds)
     logged = np.asarray(data["histories"][str(seeds[0])]["update"])
     budgets = logged[logged % every == 0]
     orders = np.zeros((len(seeds), len(budgets)), dtype=bool)
+    explores = np.zeros_like(orders)
     for j, b in enumerate(budgets):
         got = outcomes(data, int(b))
-        orders[:, j] = [fig3.seed_orders_maze(*got[s]) for s in seeds]
+        orders[:, j] = [fig3.seed_orders_maze(got[s][0]) for s in seeds]
+        explores[:, j] = [fig3.seed_explores_maze(got[s][1]) for s in seeds]
     bounds = np.array([V.wilson(int(k), len(seeds)) for k in orders.sum(0)])
     return dict(updates=budgets, rate=orders.mean(0), low=bounds[:, 0], high=bounds[:, 1], orders=orders,
-                seeds=seeds)
+                explores=explores, seeds=seeds)
 
 
 def decided_from(curve: dict, threshold: float = V.MOST) -> int | None:

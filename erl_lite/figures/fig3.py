@@ -3,7 +3,7 @@
 :func:`fig3` (``python -m erl_lite figure fig3``; the progression chapter calls it)
 draws the snapshots of phi through training (seed 0), per maze two rows of five with a
 colour bar (the BFS distance from s0), over the reach and dynamics-rank curves of
-seeds 0, 1, 2, as one tall figure the width of the book's text column;
+the seeds of :data:`erl_lite.progression.SEEDS`, as one tall figure the width of the book's text column;
 :func:`progression_animation` is the same snapshots as an HTML animation that works offline. :func:`plot_curves` is
 shared with Figures 9 and 10 (:mod:`.fig9_fig10`). The runs and the per-run numbers
 come from :mod:`erl_lite.progression`.
@@ -76,7 +76,7 @@ def plot_curves(ax_reach, ax_rank, by_maze, linestyle="-", suffix=""):
 
 @register("fig3", "Figure 3: the representation through training on the three mazes, with reach and dynamics rank")
 def fig3(budget: str | None = None):
-    """Figure 3: snapshots of phi through training (seed 0) and the curves over seeds 0, 1, 2."""
+    """Figure 3: snapshots of phi through training (seed 0) and the curves over :data:`erl_lite.progression.SEEDS`."""
     specs = progression_specs(budget)
     by_maze = runs_by_maze(specs, get_runs(specs))
     # One tall figure, about as wide as the book's text column (8 in, 800 px inline), so
