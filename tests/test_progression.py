@@ -67,7 +67,8 @@ def test_rank_wording_follows_the_numbers(ab, de, words):
 
 def test_specs_are_the_shared_runs():
     specs = progression.progression_specs("smoke")
-    assert specs[0] == spec("erl", "umaze", seed=0, budget="smoke") and len(specs) == 9
+    assert specs[0] == spec("erl", "umaze", seed=0, budget="smoke")
+    assert len(specs) == len(progression.MAZES) * len(progression.SEEDS)
     ab = progression.ablation_specs("smoke")
     assert len(ab) == 2 * sum(len(s) for s in progression.ABLATION_SEEDS.values())
     assert all(s["boredom_weight"] == 0.0 for s in ab)
@@ -118,7 +119,7 @@ def test_fig3_data_follows_the_runs(smoke_store):
     assert inked_fraction(root / "fig3.png") > 0.02
     payload = json.loads((root / "fig3.json").read_text())
     assert payload["budget"] == "smoke" and payload["data"]["umaze"]["0"]["updates"] == data["umaze"][0]["updates"]
-    assert set(data) == set(progression.MAZES) and all(set(data[m]) == {0, 1, 2} for m in data)
+    assert set(data) == set(progression.MAZES) and all(set(data[m]) == set(progression.SEEDS) for m in data)
     for (maze, seed), res in runs.items():
         row = data[maze][seed]
         assert row["updates"] == res["snapshot_updates"].tolist()
@@ -177,7 +178,7 @@ def test_fig3_panels_and_curves(smoke_store):
 def test_fig9_at_smoke(smoke_store):
     fig, data = figures.make("fig9", "smoke")
     assert data["prior"] == "nonuniform" and set(data["summary"]["tmaze"]["ablation"]) == {0}
-    assert set(data["summary"]["umaze"]["default"]) == {0, 1, 2}
+    assert set(data["summary"]["umaze"]["default"]) == set(progression.SEEDS)
     ab_specs = progression.ablation_specs("smoke", "nonuniform")
     for s, res in zip(ab_specs, get_runs(ab_specs, progress=False)):
         env = GridWorld.from_name(s["env"])
