@@ -249,17 +249,20 @@ def compare(curves: dict, env: str, a: str, b: str, key: str = "return", fractio
     the whole of training instead (the area under the learning curve, a measure
     of learning speed).
 
-    ``spread`` is the larger of the two seed standard deviations; ``a`` is
-    ``above`` (``below``) ``b`` when the difference of the seed means exceeds
-    it (is below minus it), ``within`` otherwise. ``ci95`` is the normal 95%
-    interval of the difference of means.
+    ``ci95`` is the 95% percentile-bootstrap interval of the difference of the seed
+    means, each set of seeds resampled on its own
+    (:func:`erl_lite.evaluate.verdict.difference_verdict`); ``a`` is ``above``
+    (``below``) ``b`` when the interval lies above (below) 0, ``within`` when it
+    holds 0 (``seeds_needed``: seeds per set at which the measured spreads would
+    decide). ``spread`` is the larger of the two seed standard deviations.
     """
+    from .verdict import FAILS, REPRODUCES, difference_verdict
+
     fa, fb = final_returns(curves[env, a], key, fraction), final_returns(curves[env, b], key, fraction)
-    diff = float(fa.mean() - fb.mean())
+    v = difference_verdict(fa, fb)
     sa = float(fa.std(ddof=1)) if len(fa) > 1 else 0.0
     sb = float(fb.std(ddof=1)) if len(fb) > 1 else 0.0
-    spread = max(sa, sb)
-    se = float(np.sqrt(sa ** 2 / len(fa) + sb ** 2 / len(fb)))
-    verdict = "above" if diff > spread else ("below" if diff < -spread else "within")
+    verdict = "above" if v.status == REPRODUCES else "below" if v.status == FAILS else "within"
     return dict(a=a, b=b, env=env, mean_a=float(fa.mean()), mean_b=float(fb.mean()), std_a=sa, std_b=sb,
-                diff=diff, spread=spread, ci95=(diff - 1.96 * se, diff + 1.96 * se), verdict=verdict)
+                diff=v.estimate, spread=max(sa, sb), ci95=(v.low, v.high), verdict=verdict,
+                seeds_needed=v.seeds_needed, seeds=(len(fa), len(fb)))

@@ -577,8 +577,8 @@ def final_values(result: dict, variant: str, key: str = "success", fraction: flo
 
 def compare_variants(results: dict, env: str, a: str, b: str, key: str = "success",
                      fraction: float = 0.1) -> dict:
-    """``a`` against ``b`` on ``env`` by :func:`erl_lite.evaluate.protocol.compare` (difference of seed
-    means against the larger seed std), on each seed's mean ``key`` over its last ``fraction`` of
+    """``a`` against ``b`` on ``env`` by :func:`erl_lite.evaluate.protocol.compare` (the bootstrap interval
+    of the difference of seed means against 0), on each seed's mean ``key`` over its last ``fraction`` of
     batches."""
     curves = {(env, v): [{key: y} for y in final_values(results[env], v, key, fraction)] for v in (a, b)}
     return compare(curves, env, a, b, key=key, fraction=1.0)

@@ -180,9 +180,9 @@ def bootstrap_band(ys, confidence: float = CONFIDENCE, resamples: int = 2_000) -
 
 
 def all_of(verdicts: Sequence[Verdict]) -> str:
-    """The class of a claim that needs every check: reproduces if all do, does not reproduce if any does
-    not, else inconclusive."""
-    statuses = [v.status for v in verdicts]
+    """The class of a claim that needs every check (Verdicts, or their classes): reproduces if all do,
+    does not reproduce if any does not, else inconclusive."""
+    statuses = [getattr(v, "status", v) for v in verdicts]
     if not statuses:
         raise ValueError("all_of needs at least one verdict")
     return REPRODUCES if all(s == REPRODUCES for s in statuses) else FAILS if FAILS in statuses else INCONCLUSIVE
