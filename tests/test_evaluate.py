@@ -404,7 +404,7 @@ def test_figure_panels(smoke_figures, monkeypatch, name, rows):
         assert len(means) == len(reps) == len(ends)
         for line, dots, rep in zip(means, ends, reps.values()):
             np.testing.assert_allclose(line.get_ydata(), np.mean(rep["return"], 0))
-            np.testing.assert_allclose(dots.get_ydata(), np.asarray(rep["return"])[:, -1])  # one dot per seed
+            np.testing.assert_allclose(dots.get_ydata(), rep["final_return"])  # per seed, the table's final return
         np.testing.assert_allclose(ceiling.get_ydata(), data[maze]["optimal_return"])
     if rows == 2:  # fig4's bottom row: the mean R^2 of V* per representation
         for ax, maze in zip(fig.axes[3:], ("umaze", "tmaze", "fourrooms")):

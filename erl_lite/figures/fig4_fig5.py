@@ -54,7 +54,8 @@ def plot_curves(axes, curves: dict, envs=ENVS, key: str = "return", ylabel: str 
                 continue
             runs = curves[env_name, rep]
             style.plot_band(ax, runs[0]["episodes"], np.stack([c[key] for c in runs]),
-                            style.COLORS[rep], LABELS[rep], style.LINESTYLES.get(rep, "-"), seeds="ends")
+                            style.COLORS[rep], LABELS[rep], style.LINESTYLES.get(rep, "-"), seeds="ends",
+                            ends=final_returns(runs, key))
         env = GridWorld.load(env_name)
         cfg = next(runs[0]["config"] for (e, _), runs in curves.items() if e == env_name)
         if key == "return":

@@ -30,6 +30,8 @@ SOURCE_COLORS = {"erl": style.COLORS["erl"], "laprep": style.COLORS["laprep"],
                  "position": "#8c564b", None: "black",
                  "bfs": "#bcbd22"}
 KIND_LINESTYLES = {"dense": "-", "mix": "--", "sparse": ":"}
+FINAL_FRACTION = 0.1
+"""the dots at each curve's end: every seed's mean over its last 10% of episodes, the tables' final value"""
 PANELS = (("success", "success rate\n(fraction of episodes reaching $g$)"),
           ("goal_return", "goal-task return $\\gamma^{t-1}$\n(0 if $g$ is not reached)"))
 
@@ -48,7 +50,8 @@ def plot_shaping(axes, results: dict, key: str = "success", ylabel: str = "succe
         for v in res["variants"]:
             x, ys = shaping.on_step_grid(res, v, key, num_points, smooth)
             color, ls = variant_style(v)
-            style.plot_band(ax, x, ys, color, shaping.LABELS[v], ls, seeds="ends")
+            final = [y.mean() for y in shaping.final_values(res, v, key, FINAL_FRACTION)]
+            style.plot_band(ax, x, ys, color, shaping.LABELS[v], ls, seeds="ends", ends=final)
         cfg = res["config"]
         env = GridWorld.load(env_name)
         dist = int(env.distances(env.start)[int(res["goal"])])
@@ -123,8 +126,9 @@ def plot_sac(axes, result: dict, num_points: int = 100, smooth: float = 0.9, tit
         for v in result["variants"]:
             x, ys = shaping.on_step_grid(result, v, key, num_points, smooth)
             color, ls = variant_style(v)
+            final = [y.mean() for y in shaping.final_values(result, v, key, FINAL_FRACTION)]
             style.plot_band(ax, x, ys, color, f"{shaping_sac.LABELS[v]} (x{result['scales'][v]:g})", ls,
-                            seeds="ends")
+                            seeds="ends", ends=final)
         ax.set_xlabel("environment steps per agent")
         if key == "success":
             ax.axhline(1.0, color="k", lw=0.8, ls=(0, (1, 3)))

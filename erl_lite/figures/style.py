@@ -83,11 +83,13 @@ def plot_embedding(ax, embedding: np.ndarray, env: GridWorld, values: np.ndarray
 
 
 def plot_band(ax, x: np.ndarray, ys: np.ndarray, color: str, label: str, linestyle: str = "-",
-              seeds: str = "lines"):
+              seeds: str = "lines", ends=None):
     """Mean over seeds, each seed, and the 95% percentile-bootstrap band of the mean
     (:func:`erl_lite.evaluate.verdict.bootstrap_band`, inside the seeds' range: a rate's band stays in
     [0, 1]): ys [num_seeds, len(x)]. ``seeds``: "lines" (a thin line per seed) or "ends" (a dot per seed
-    at the last point, for panels with many curves). Returns the mean."""
+    at the last point, for panels with many curves); ``ends`` [num_seeds]: the dots' values instead of
+    the curves' last points (each seed's final value as the table beside the figure computes it).
+    Returns the mean."""
     from ..evaluate.verdict import bootstrap_band
 
     ys = np.atleast_2d(np.asarray(ys, float))
@@ -98,7 +100,8 @@ def plot_band(ax, x: np.ndarray, ys: np.ndarray, color: str, label: str, linesty
             for y in ys:
                 ax.plot(x, y, color=color, linestyle=linestyle, lw=0.5, alpha=0.35)
         elif seeds == "ends":
-            ax.plot(np.full(len(ys), x[-1]), ys[:, -1], "o", color=color, ms=3, alpha=0.6, mfc="none")
+            dots = ys[:, -1] if ends is None else np.asarray(ends, float)
+            ax.plot(np.full(len(dots), x[-1]), dots, "o", color=color, ms=3, alpha=0.6, mfc="none")
         else:
             raise ValueError(f"seeds must be 'lines' or 'ends', got {seeds!r}")
         low, high = bootstrap_band(ys)
