@@ -106,6 +106,26 @@ def status_from(checks) -> str:
     return "reproduces" if all(checks) else "partly" if any(checks) else "does not reproduce"
 
 
+def stored_source(*folders: str) -> str:
+    """Where a record's numbers come from when they are read from ``results/<folder>``: the folders, with
+    the commit, the machine and the date of each one's last segment (its ``provenance.json``)."""
+    from .experiments import results_dir
+
+    root, parts = results_dir(), []
+    for folder in folders:
+        path = None if root is None else root / folder / "provenance.json"
+        if path is None or not path.is_file():
+            parts.append(f"`results/{folder}` (no provenance)")
+            continue
+        seg = json.loads(path.read_text())["segments"][-1]
+        machine = seg.get("machine", {})
+        where = (f"{machine.get('processor', '?')}, {machine.get('cores', '?')} cores" if isinstance(machine, dict)
+                 else str(machine))
+        parts.append(f"read from `results/{folder}` (commit `{str(seg.get('git_commit'))[:7]}`, {where}, "
+                     f"{str(seg.get('started_utc', ''))[:10]})")
+    return "; ".join(parts)
+
+
 def scoreboard_dir(budget: str | None = None) -> Path:
     """Where the records of ``budget`` live: ``<run store>/scoreboard/<budget>``."""
     return default_root() / "scoreboard" / get_budget(budget)

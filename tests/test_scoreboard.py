@@ -81,3 +81,12 @@ def test_chapter_results_lists_that_chapters_records_only(store):
     assert "Figure 9: partly" in text and "reach 99% vs 100%" in text and "Figure 3" not in text
     with pytest.raises(ValueError, match="no record"):
         scoreboard.chapter_results("08_evaluation", "book")
+
+
+def test_a_record_read_from_results_names_its_commit_and_machine():
+    from erl_lite.experiments import results_dir
+
+    prov = json.loads((results_dir() / "antmaze/erl-ppo-s0/provenance.json").read_text())["segments"][-1]
+    text = scoreboard.stored_source("antmaze/erl-ppo-s0")
+    assert f"commit `{prov['git_commit'][:7]}`" in text and f"{prov['machine']['cores']} cores" in text
+    assert "no provenance" in scoreboard.stored_source("no/such/folder")
