@@ -40,18 +40,18 @@ def get_budget(name: str | None = None) -> str:
 # Updates of Algorithm 1 on the gridworlds (paper: 700 epochs x 10 updates); erl_preset.
 BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
 # Exceptions per budget and maze, read before BUDGET_UPDATES (the MuJoCo mazes have no other entry).
-# Book: the paper's mazes train as long as the book's verdicts need, measured by
-# benchmarks/book_length.py (results/book_length): a run of u updates is the first u of a longer one,
-# so the book's own runs at 4000 (6000) updates gave every verdict of Figures 3, 4, 5, 7, 9 and 10 at
-# their snapshot points. U-maze: every verdict as at 4000 from 2400 on, every seed (0-4) at dynamics
-# rank 1.00 from 2800 (seed 1 0.88 at 2400): 2800. 4-rooms: as at 4000 from 3200 (at 2800 one Figure 7
-# comparison changes, at 2400 Figure 3's check fails): 3200. T-maze: some Figure 4, 5 or 7 verdict
-# differs at every point before 6000, and seed 1 unfolds its second branch late (rank 0.82 at 3600,
-# 0.93 at 5400, 0.97 at 6000): 6000. AntMaze book budget: one update at N = 32, K = 500 is 16000
-# control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
+# Book: the paper's mazes train as long as the book's verdicts need. A run of u updates is the first u of a
+# longer one, so long runs give every shorter budget's result. U-maze: benchmarks/book_length.py
+# (results/book_length) on the book's seeds 0-4: every verdict as at 4000 from 2400 on, every seed at
+# dynamics rank 1.00 from 2800: 2800. T-maze: some Figure 4, 5 or 7 verdict differs at every point before
+# 6000, and seed 1 unfolds its second branch late (rank 0.82 at 3600, 0.97 at 6000): 6000. 4-rooms: the
+# paper's 7000. The verdict-stability study (benchmarks/verdict_stability.py, results/stability: seeds 0-9
+# for 7000 updates) found 3 of 10 seeds ordering 4-rooms (rank >= 0.9) at the earlier 3200, 9 of 10 at
+# 7000 (decided from 6200 on), with torch's native kernels. AntMaze book budget: one update at N = 32,
+# K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
 BUDGET_UPDATES_BY_MAZE = {
     "smoke": {"antmaze": 2, "pointmaze": 2},
-    "book": {"umaze": 2800, "tmaze": 6000, "fourrooms": 3200, "antmaze": 8, "pointmaze": 800},
+    "book": {"umaze": 2800, "tmaze": 6000, "fourrooms": 7000, "antmaze": 8, "pointmaze": 800},
     "paper": {"antmaze": 10000, "pointmaze": 10000},
 }
 # A maze of one's own (a layout file) trains at least LAYOUT_UPDATES_PER_STEP x its furthest BFS distance

@@ -33,9 +33,10 @@ def test_presets_are_appendix_b():
 
 
 def test_book_budget_lengths_per_maze():
-    # config.BUDGET_UPDATES_BY_MAZE: the book's lengths measured by benchmarks/book_length.py
-    assert (erl_preset("umaze", "book").num_updates, erl_preset("tmaze", "book").num_updates,
-            erl_preset("fourrooms", "book").num_updates) == (2800, 6000, 3200)
+    # config.BUDGET_UPDATES_BY_MAZE: per maze, never more than the paper's, 4-rooms at the paper's
+    book = [erl_preset(m, "book").num_updates for m in ("umaze", "tmaze", "fourrooms")]
+    assert all(n <= erl_preset("umaze", "paper").num_updates for n in book)
+    assert book[2] == erl_preset("fourrooms", "paper").num_updates
     assert erl_preset("tmaze", "smoke").num_updates == erl_preset("umaze", "smoke").num_updates
 
 

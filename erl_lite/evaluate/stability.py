@@ -134,3 +134,17 @@ def decided_from(curve: dict, threshold: float = V.MOST) -> int | None:
         return None
     last_below = np.flatnonzero(~above)
     return int(curve["updates"][0 if last_below.size == 0 else last_below[-1] + 1])
+
+
+def at_budget(study: dict, maze: str, budget: int) -> str:
+    """One sentence on ``maze`` at ``budget`` updates from the study files: per kernels, how many of the
+    seeds order the maze (main check) with its interval, and where the files come from; '' without files."""
+    parts = []
+    for (m, kernels), data in sorted(study.items()):
+        if m != maze or budget > data["updates"]:
+            continue
+        seeds = sorted(int(s) for s in data["histories"])
+        v = group_verdict(data, budget, seeds)
+        parts.append(f"{kernels} kernels {v.describe()}, failure rate {1 - v.estimate:.0%} (commit "
+                     f"`{data['git_commit'][:7]}`, {data['machine']})")
+    return "" if not parts else f"in the stability study at {budget:,} updates: " + "; ".join(parts)
