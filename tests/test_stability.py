@@ -64,3 +64,11 @@ def test_the_rate_curve_counts_the_seeds_that_order_the_maze_at_each_budget():
     assert (curve["low"] <= curve["rate"]).all() and (curve["rate"] <= curve["high"]).all()
     # 9 of 10 is the first count whose Wilson interval lies above one half
     assert stability.decided_from(curve) == 900
+
+
+def test_the_sentence_at_a_budget_names_each_kernels_rate_and_skips_a_budget_not_logged():
+    data = dict(study_file("umaze", "AVX2", [0.99] * 9 + [0.5]), git_commit="0123456789", machine="x86_64",
+                updates=100)
+    text = stability.at_budget({("umaze", "AVX2"): data}, "umaze", 100)
+    assert "AVX2 kernels 9 of 10 seeds" in text and "failure rate 10%" in text and "`0123456`" in text
+    assert stability.at_budget({("umaze", "AVX2"): data}, "umaze", 4) == ""

@@ -141,7 +141,8 @@ def at_budget(study: dict, maze: str, budget: int) -> str:
     seeds order the maze (main check) with its interval, and where the files come from; '' without files."""
     parts = []
     for (m, kernels), data in sorted(study.items()):
-        if m != maze or budget > data["updates"]:
+        logged = next(iter(data["histories"].values()))["update"]
+        if m != maze or budget not in logged:  # a budget the study did not log (smoke's 4 updates)
             continue
         seeds = sorted(int(s) for s in data["histories"])
         v = group_verdict(data, budget, seeds)
