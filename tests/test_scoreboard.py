@@ -90,3 +90,4 @@ def test_a_record_read_from_results_names_its_commit_and_machine():
     text = scoreboard.stored_source("antmaze/erl-ppo-s0")
     assert f"commit `{prov['git_commit'][:7]}`" in text and f"{prov['machine']['cores']} cores" in text
     assert "no provenance" in scoreboard.stored_source("no/such/folder")
+
