@@ -101,6 +101,14 @@ def test_ema_and_verdicts():
                closest=np.array([[5.0, 0.0], [9.0, 7.0]]))
     (row,) = H.verdicts({"umaze": res}, fraction=0.5)
     assert row["ours_reaches"] and row["dco_fails"] and row["dco_closest"] == 7.0
+    assert row["status"] == "inconclusive"  # one seed each: no interval over seeds
+    seeds = [("ours", s) for s in range(3)] + [("dco", s) for s in range(3)]
+    ours, dco = [[0.0, 1.0], [0.0, 0.9], [0.0, 1.0]], [[0.0, 0.0], [0.0, 0.1], [0.0, 0.0]]
+    three = dict(agents=seeds, success=np.array(ours + dco), closest=np.zeros((6, 2)))
+    (row,) = H.verdicts({"umaze": three}, fraction=0.5)
+    assert row["status"] == "reproduces" and row["ours_verdict"].low > 0.5 and row["dco_verdict"].high < 0.5
+    (row,) = H.verdicts({"umaze": dict(three, success=np.array(dco + ours))}, fraction=0.5)
+    assert row["status"] == "does not reproduce"
 
 
 def test_figure_data_and_drawing_from_a_tiny_run():

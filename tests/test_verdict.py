@@ -53,8 +53,8 @@ def test_a_mean_is_decided_by_its_bootstrap_interval_against_the_margin():
     assert V.mean_verdict([0.3, -0.2, 0.1, -0.1, 0.05]) == unclear  # a fixed generator: the same numbers again
     assert V.mean_verdict([1.0, 1.0, 1.0], margin=0.5).status == V.REPRODUCES  # no spread: the interval is the point
     assert V.mean_verdict([0.2, 0.3, 0.25], margin=0.5).status == V.FAILS
-    with pytest.raises(ValueError):
-        V.mean_verdict([0.1])
+    one = V.mean_verdict([0.1])  # one seed: nothing to resample
+    assert one.status == V.INCONCLUSIVE and "no interval" in one.describe()
     with pytest.raises(ValueError):
         V.mean_verdict([0.1, np.nan])
 

@@ -359,13 +359,22 @@ def verdicts(results: dict, fraction: float = 0.1) -> list[dict]:
 
     ``ours_reaches``: the mean final success rate of ours is at least 0.5;
     ``dco_fails``: DCO's is below 0.5 and below ours by at least 0.25.
+    Over seeds (:mod:`erl_lite.evaluate.verdict`): ``ours_verdict`` and ``dco_verdict``, each mean final
+    success against 0.5 by its bootstrap interval, and ``status``, the claim's class: reproduces when ours
+    is decided above 0.5 and DCO below, does not when ours is decided below or DCO above, else inconclusive.
     """
+    from .verdict import FAILS, INCONCLUSIVE, REPRODUCES, mean_verdict
+
     rows = []
     for e, res in results.items():
-        ours = float(final_values(res, "ours", "success", fraction).mean())
-        dco = float(final_values(res, "dco", "success", fraction).mean())
+        ours_seeds, dco_seeds = (final_values(res, v, "success", fraction) for v in ("ours", "dco"))
+        ours, dco = float(ours_seeds.mean()), float(dco_seeds.mean())
+        ours_v, dco_v = mean_verdict(ours_seeds, margin=0.5), mean_verdict(dco_seeds, margin=0.5)
+        status = (REPRODUCES if ours_v.status == REPRODUCES and dco_v.status == FAILS else
+                  FAILS if ours_v.status == FAILS or dco_v.status == REPRODUCES else INCONCLUSIVE)
         rows.append(dict(env=e, ours_success=ours, dco_success=dco,
                          ours_closest=float(final_values(res, "ours", "closest", fraction).mean()),
                          dco_closest=float(final_values(res, "dco", "closest", fraction).mean()),
-                         ours_reaches=ours >= 0.5, dco_fails=dco < 0.5 and ours - dco >= 0.25))
+                         ours_reaches=ours >= 0.5, dco_fails=dco < 0.5 and ours - dco >= 0.25,
+                         ours_verdict=ours_v, dco_verdict=dco_v, status=status))
     return rows

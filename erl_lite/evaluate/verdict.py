@@ -56,6 +56,12 @@ class Verdict:
     """inconclusive: the fewest seeds at which the measured rate (mean and spread) would decide; None if
     decided, or if no number of seeds would (a rate exactly at the threshold, a mean exactly at the margin)"""
 
+    def to_dict(self) -> dict:
+        """The verdict as JSON gives it back: its fields and its label."""
+        from dataclasses import asdict
+
+        return dict(asdict(self), label=self.label)
+
     @property
     def label(self) -> str:
         """``reproduces``, ``does not reproduce`` or ``inconclusive at n seeds``."""
@@ -67,7 +73,7 @@ class Verdict:
         head = (f"{self.successes} of {self.n} seeds" if self.successes is not None
                 else f"{self.estimate:+.{digits}f} over {self.n} seeds")
         if not np.isfinite(self.low):
-            return f"{head} (no interval: a set of runs with one seed)"
+            return f"{head} (no interval: one seed)"
         tail = "" if self.seeds_needed is None else f"; about {self.seeds_needed} seeds would decide it"
         return f"{head} ({ci}{tail})"
 
@@ -119,9 +125,11 @@ def mean_verdict(values: Sequence[float], margin: float = 0.0, confidence: float
     from scipy.stats import bootstrap, norm
 
     x = np.asarray(values, dtype=float)
-    if x.ndim != 1 or x.size < 2 or not np.isfinite(x).all():
-        raise ValueError(f"mean_verdict needs at least two finite per-seed values, got {values!r}")
+    if x.ndim != 1 or x.size < 1 or not np.isfinite(x).all():
+        raise ValueError(f"mean_verdict needs finite per-seed values, got {values!r}")
     mean = float(x.mean())
+    if x.size < 2:  # one seed has no spread to resample
+        return Verdict(INCONCLUSIVE, mean, float("nan"), float("nan"), 1)
     if np.ptp(x) == 0.0:  # every seed the same: the bootstrap has no spread to resample
         low = high = mean
     else:

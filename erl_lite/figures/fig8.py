@@ -74,7 +74,8 @@ def figure_data(results: dict, smooth: float = 0.9) -> dict:
                 **{k: res[k][rows].tolist() for k in H.CURVE_KEYS},
                 **{f"{k}_smoothed_mean": H.ema(res[k][rows], smooth).mean(0).tolist()
                    for k in H.CURVE_KEYS}}
-        maze["verdicts"] = H.verdicts({env_name: res})
+        maze["verdicts"] = [{k: v.to_dict() if hasattr(v, "to_dict") else v for k, v in row.items()}
+                            for row in H.verdicts({env_name: res})]
         data[env_name] = maze
     return data
 
