@@ -117,31 +117,45 @@ def rate_verdict(per_seed: Sequence[bool], threshold: float = MOST, confidence: 
     return Verdict(status, k / n, low, high, n, successes=k, seeds_needed=needed)
 
 
+def _bootstrap_verdict(samples: tuple, statistic, margin: float, confidence: float, resamples: int) -> Verdict:
+    """The verdict on "``statistic`` of the per-seed ``samples`` exceeds ``margin``": its percentile
+    bootstrap interval, each sample resampled on its own (a fixed generator); ``seeds_needed`` from the
+    normal approximation, z^2 (sum of the samples' variances) / (estimate - margin)^2 seeds per sample."""
+    from scipy.stats import bootstrap, norm
+
+    estimate, n = float(statistic(*samples, axis=-1)), int(min(x.size for x in samples))
+    if n < 2:  # one seed has no spread to resample
+        return Verdict(INCONCLUSIVE, estimate, float("nan"), float("nan"), n)
+    if all(np.ptp(x) == 0.0 for x in samples):  # every seed the same: the interval is the point
+        low = high = estimate
+    else:
+        ci = bootstrap(samples, statistic, confidence_level=confidence, n_resamples=resamples,
+                       method="percentile", vectorized=True, rng=np.random.default_rng(0)).confidence_interval
+        low, high = float(ci.low), float(ci.high)
+    status = _rate_class(low, high, margin)
+    needed = None
+    if status == INCONCLUSIVE and estimate != margin:
+        z = norm.ppf(0.5 + confidence / 2)
+        spread = sum(x.var(ddof=1) for x in samples)
+        needed = max(n + 1, math.ceil(z * z * spread / (estimate - margin) ** 2))
+    return Verdict(status, estimate, low, high, n, seeds_needed=needed)
+
+
+def _per_seed(values, name: str) -> np.ndarray:
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or x.size < 1 or not np.isfinite(x).all():
+        raise ValueError(f"{name} needs finite per-seed values, got {values!r}")
+    return x
+
+
 def mean_verdict(values: Sequence[float], margin: float = 0.0, confidence: float = CONFIDENCE,
                  resamples: int = 9_999) -> Verdict:
     """The verdict on "the mean of ``values`` ([n] per-seed numbers) exceeds ``margin``": the percentile
     bootstrap interval of the mean over seeds, above the margin (reproduces), below it (does not), or
-    across it (inconclusive; ``seeds_needed`` from the normal approximation, (z sd / |mean - margin|)^2)."""
-    from scipy.stats import bootstrap, norm
-
-    x = np.asarray(values, dtype=float)
-    if x.ndim != 1 or x.size < 1 or not np.isfinite(x).all():
-        raise ValueError(f"mean_verdict needs finite per-seed values, got {values!r}")
-    mean = float(x.mean())
-    if x.size < 2:  # one seed has no spread to resample
-        return Verdict(INCONCLUSIVE, mean, float("nan"), float("nan"), 1)
-    if np.ptp(x) == 0.0:  # every seed the same: the bootstrap has no spread to resample
-        low = high = mean
-    else:
-        ci = bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=resamples, method="percentile",
-                       rng=np.random.default_rng(0)).confidence_interval
-        low, high = float(ci.low), float(ci.high)
-    status = _rate_class(low, high, margin)
-    needed = None
-    if status == INCONCLUSIVE and mean != margin:
-        z = norm.ppf(0.5 + confidence / 2)
-        needed = max(x.size + 1, math.ceil((z * x.std(ddof=1) / abs(mean - margin)) ** 2))
-    return Verdict(status, mean, low, high, int(x.size), seeds_needed=needed)
+    across it (inconclusive; ``seeds_needed`` from the normal approximation, (z sd / |mean - margin|)^2).
+    One seed: inconclusive, with no interval."""
+    x = _per_seed(values, "mean_verdict")
+    return _bootstrap_verdict((x,), lambda u, axis: u.mean(axis), margin, confidence, resamples)
 
 
 def difference_verdict(a: Sequence[float], b: Sequence[float], margin: float = 0.0,
@@ -150,27 +164,9 @@ def difference_verdict(a: Sequence[float], b: Sequence[float], margin: float = 0
     values): the percentile bootstrap interval of the difference, each set resampled on its own. A set of
     one seed has no spread to resample: inconclusive, with no interval. ``seeds_needed``: seeds per set
     at which the measured spreads would decide, z^2 (sd_a^2 + sd_b^2) / (difference - margin)^2."""
-    from scipy.stats import bootstrap, norm
-
-    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if x.ndim != 1 or y.ndim != 1 or not x.size or not y.size or not (np.isfinite(x).all() and np.isfinite(y).all()):
-        raise ValueError(f"difference_verdict needs finite per-seed values in both sets, got {a!r} and {b!r}")
-    diff, n = float(x.mean() - y.mean()), int(min(x.size, y.size))
-    if min(x.size, y.size) < 2:
-        return Verdict(INCONCLUSIVE, diff, float("nan"), float("nan"), n)
-    if np.ptp(x) == 0.0 and np.ptp(y) == 0.0:
-        low = high = diff
-    else:
-        ci = bootstrap((x, y), lambda u, v, axis: u.mean(axis) - v.mean(axis), confidence_level=confidence,
-                       n_resamples=resamples, method="percentile", vectorized=True,
-                       rng=np.random.default_rng(0)).confidence_interval
-        low, high = float(ci.low), float(ci.high)
-    status = _rate_class(low, high, margin)
-    needed = None
-    if status == INCONCLUSIVE and diff != margin:
-        z = norm.ppf(0.5 + confidence / 2)
-        needed = max(n + 1, math.ceil(z * z * (x.var(ddof=1) + y.var(ddof=1)) / (diff - margin) ** 2))
-    return Verdict(status, diff, low, high, n, seeds_needed=needed)
+    x, y = _per_seed(a, "difference_verdict"), _per_seed(b, "difference_verdict")
+    return _bootstrap_verdict((x, y), lambda u, v, axis: u.mean(axis) - v.mean(axis), margin, confidence,
+                              resamples)
 
 
 def bootstrap_band(ys, confidence: float = CONFIDENCE, resamples: int = 2_000) -> tuple[np.ndarray, np.ndarray]:
