@@ -38,6 +38,7 @@ def test_corridor_distance_by_hand():
     assert corridor.length == 24.0  # 8 m right, 8 m down, 8 m left along the cell centres
     pts = np.array([[-4, 4], [0, 4.5], [4, 4], [4.5, 0], [4, -4], [-4, -4], [-5, 4.5]])
     np.testing.assert_allclose(corridor.progress(pts), [0, 4, 8, 12, 16, 24, 0])
+    np.testing.assert_allclose(corridor.legs(), [8, 8, 8])  # the U's three arms, whatever the vertices between
     grid = task.geometry.grid(0.5, margin=0.5)
     assert task.geometry.is_free(grid, 0.5).all() and not task.geometry.is_free([[-4.0, 0.0]]).any()
 

@@ -157,6 +157,13 @@ class Corridor:
     def length(self) -> float:
         return float(np.linalg.norm(np.diff(self.points, axis=0), axis=1).sum())
 
+    def legs(self) -> np.ndarray:
+        """[L] lengths (m) of the centre line's straight legs, s0 first (the U-maze's arms: 2, 2, 2)."""
+        seg = np.diff(self.points, axis=0)
+        unit = seg / np.linalg.norm(seg, axis=1, keepdims=True)
+        turns = np.flatnonzero((unit[1:] * unit[:-1]).sum(1) < 1 - 1e-9) + 1  # a segment that changes direction
+        return np.array([np.linalg.norm(part, axis=1).sum() for part in np.split(seg, turns)])
+
     def progress(self, xy) -> np.ndarray:
         """[...] metres along the corridor from s0 of the nearest centre-line point of each [..., 2] point."""
         xy = np.asarray(xy, dtype=float)

@@ -37,6 +37,10 @@ CLASSES = (REPRODUCES, FAILS, INCONCLUSIVE)
 MAX_SEEDS = 10_000
 
 
+def _seeds(n: int) -> str:
+    return f"{n} seed" if n == 1 else f"{n} seeds"
+
+
 @dataclass(frozen=True)
 class Verdict:
     """A verdict on n per-seed values: its class, the estimate and its interval."""
@@ -65,13 +69,13 @@ class Verdict:
     @property
     def label(self) -> str:
         """``reproduces``, ``does not reproduce`` or ``inconclusive at n seeds``."""
-        return f"{INCONCLUSIVE} at {self.n} seeds" if self.status == INCONCLUSIVE else self.status
+        return f"{INCONCLUSIVE} at {_seeds(self.n)}" if self.status == INCONCLUSIVE else self.status
 
     def describe(self, digits: int = 2) -> str:
         """The numbers, in words: ``7 of 10 seeds (95 % interval 0.40-0.89)`` or ``0.12 (95 % interval ...)``."""
         ci = f"{CONFIDENCE:.0%} interval {self.low:.{digits}f} to {self.high:.{digits}f}"
-        head = (f"{self.successes} of {self.n} seeds" if self.successes is not None
-                else f"{self.estimate:+.{digits}f} over {self.n} seeds")
+        head = (f"{self.successes} of {_seeds(self.n)}" if self.successes is not None
+                else f"{self.estimate:+.{digits}f} over {_seeds(self.n)}")
         if not np.isfinite(self.low):
             return f"{head} (no interval: one seed)"
         tail = "" if self.seeds_needed is None else f"; about {self.seeds_needed} seeds would decide it"
