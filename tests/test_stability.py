@@ -72,3 +72,12 @@ def test_the_sentence_at_a_budget_names_each_kernels_rate_and_skips_a_budget_not
     text = stability.at_budget({("umaze", "AVX2"): data}, "umaze", 100)
     assert "AVX2 kernels 9 of 10 seeds" in text and "failure rate 10%" in text and "`0123456`" in text
     assert stability.at_budget({("umaze", "AVX2"): data}, "umaze", 4) == ""
+
+
+def test_both_kernels_pool_into_one_set_of_runs():
+    furthest = int(GridWorld.from_name("umaze").distances(GridWorld.from_name("umaze").start).max())
+    study = {("umaze", "AVX2"): study_file("umaze", "AVX2", [0.99] * 9 + [0.5], furthest),
+             ("umaze", "DEFAULT"): study_file("umaze", "DEFAULT", [0.99] * 8 + [0.5] * 2, furthest)}
+    both = stability.pooled(study, "umaze", 100)
+    assert both["runs"] == 20 and both["verdict"].successes == 17 and both["verdict"].status == V.REPRODUCES
+    assert stability.pooled({("umaze", "AVX2"): study[("umaze", "AVX2")]}, "umaze", 100) is None

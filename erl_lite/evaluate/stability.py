@@ -73,6 +73,17 @@ def table(study: dict, budgets: dict) -> list[dict]:
     return rows
 
 
+def pooled(study: dict, maze: str, budget: int) -> dict | None:
+    """Both kernels' runs of ``maze`` at ``budget`` as one set (each seed under each kernels is a run):
+    {"verdict": main check, "explores": the reach, "runs": n}, or None without two kernels' files."""
+    keys = sorted(k for k in study if k[0] == maze)
+    if len(keys) < 2:
+        return None
+    got = [o for k in keys for o in outcomes(study[k], budget).values()]
+    per = fig3.maze_verdicts([r for r, _ in got], [f for _, f in got])
+    return dict(verdict=per["orders"], explores=per["explores"], runs=len(got))
+
+
 def _agree(a: V.Verdict, b: V.Verdict) -> bool:
     return a.status == b.status and b.low <= a.estimate <= b.high and a.low <= b.estimate <= a.high
 
@@ -105,6 +116,11 @@ def report(study: dict, budgets: dict | None = None) -> str:
     lines = [f"{r['maze']:9s} {r['kernels']:8s} {r['budget']:5d} {r['group']:10s} {r['verdict'].label:25s} "
              f"{r['verdict'].describe()}; reach: {r['explores'].describe()}" for r in rows]
     lines += [", ".join(f"{k} {v}" for k, v in a.items()) for a in agreement(rows)]
+    for maze, budget in sorted({(r["maze"], r["budget"]) for r in rows}):
+        both = pooled(study, maze, budget)
+        if both is not None:
+            lines.append(f"{maze} {budget} both kernels, {both['runs']} runs: {both['verdict'].label}, "
+                         f"{both['verdict'].describe()}; reach: {both['explores'].describe()}")
     return "\n".join(lines)
 
 
