@@ -43,15 +43,15 @@ BUDGET_UPDATES = {"smoke": 4, "book": 4000, "paper": 7000}
 # Book: the paper's mazes train as long as the book's verdicts need. A run of u updates is the first u of a
 # longer one, so long runs give every shorter budget's result. U-maze: benchmarks/book_length.py
 # (results/book_length) on the book's seeds 0-4: every verdict as at 4000 from 2400 on, every seed at
-# dynamics rank 1.00 from 2800: 2800. T-maze: some Figure 4, 5 or 7 verdict differs at every point before
-# 6000, and seed 1 unfolds its second branch late (rank 0.82 at 3600, 0.97 at 6000): 6000. 4-rooms: the
-# paper's 7000. The verdict-stability study (benchmarks/verdict_stability.py, results/stability: seeds 0-9
-# for 7000 updates) found 3 of 10 seeds ordering 4-rooms (rank >= 0.9) at the earlier 3200, 9 of 10 at
-# 7000 (decided from 6200 on), with torch's native kernels. AntMaze book budget: one update at N = 32,
-# K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo paper: Appendix B.2's 1000 x 10.
+# dynamics rank 1.00 from 2800: 2800. T-maze and 4-rooms: the paper's 7000. The verdict-stability study
+# (benchmarks/verdict_stability.py, results/stability: seeds 0-9 for 7000 updates, native kernels) found
+# 8 of 10 seeds ordering the T-maze (rank >= 0.9) at the earlier 6000 and 9 of 10 at 7000, and 3 of 10
+# ordering 4-rooms at the earlier 3200 and 9 of 10 at 7000; both rates decided from 6200 on. AntMaze book
+# budget: one update at N = 32, K = 500 is 16000 control steps (80000 MuJoCo steps), ~5-10 s. MuJoCo
+# paper: Appendix B.2's 1000 x 10.
 BUDGET_UPDATES_BY_MAZE = {
     "smoke": {"antmaze": 2, "pointmaze": 2},
-    "book": {"umaze": 2800, "tmaze": 6000, "fourrooms": 7000, "antmaze": 8, "pointmaze": 800},
+    "book": {"umaze": 2800, "tmaze": 7000, "fourrooms": 7000, "antmaze": 8, "pointmaze": 800},
     "paper": {"antmaze": 10000, "pointmaze": 10000},
 }
 # A maze of one's own (a layout file) trains at least LAYOUT_UPDATES_PER_STEP x its furthest BFS distance

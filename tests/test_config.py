@@ -33,10 +33,10 @@ def test_presets_are_appendix_b():
 
 
 def test_book_budget_lengths_per_maze():
-    # config.BUDGET_UPDATES_BY_MAZE: per maze, never more than the paper's, 4-rooms at the paper's
+    # config.BUDGET_UPDATES_BY_MAZE: per maze, never more than the paper's; the T-maze and 4-rooms at the paper's
     book = [erl_preset(m, "book").num_updates for m in ("umaze", "tmaze", "fourrooms")]
     assert all(n <= erl_preset("umaze", "paper").num_updates for n in book)
-    assert book[2] == erl_preset("fourrooms", "paper").num_updates
+    assert book[1:] == [erl_preset(m, "paper").num_updates for m in ("tmaze", "fourrooms")]
     assert erl_preset("tmaze", "smoke").num_updates == erl_preset("umaze", "smoke").num_updates
 
 
@@ -105,7 +105,7 @@ def test_deviations_name_every_departure_from_the_paper():
 
     paper = paper_config(erl_preset("tmaze", "book"))
     assert deviations(paper) == []
-    devs = {d["field"]: d for d in deviations(erl_preset("tmaze", "book", boredom_weight=0.0))}
+    devs = {d["field"]: d for d in deviations(erl_preset("umaze", "book", boredom_weight=0.0))}
     assert devs["boredom_weight"]["paper"] == 2.0 and devs["boredom_weight"]["used"] == 0.0
     assert devs["num_updates"]["paper"] == 7000
     lap = {d["field"]: d for d in deviations(laprep_preset("umaze", "paper"))}
