@@ -53,6 +53,14 @@ def git_commit() -> tuple[str | None, bool]:
         return None, False
 
 
+def parse_seed_list(text: str) -> tuple[int, ...]:
+    """``--seeds A,B,..`` as a tuple of integers (a one-line error otherwise)."""
+    try:
+        return tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise ValueError(f"--seeds takes comma-separated integers, got {text!r}") from None
+
+
 def machine() -> dict:
     import os
     import platform
@@ -165,10 +173,7 @@ def train_seeds_together(args, cfg, budget: str, out) -> int:
     from .experiments import run_meta, train_together
     from .runs import save_result, write_json
 
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        raise ValueError(f"--seeds takes comma-separated integers, got {args.seeds!r}") from None
+    seeds = list(parse_seed_list(args.seeds))
     if cfg.env in C.MUJOCO_ENVS:
         raise ValueError("--seeds trains on a gridworld (--env umaze|tmaze|fourrooms or --layout); "
                          f"{cfg.env} trains one seed at a time (--seed)")
@@ -239,10 +244,7 @@ def cmd_shaping(args) -> int:
     if args.variants:
         overrides["variants"] = tuple(v.strip() for v in args.variants.split(","))
     if args.seeds:
-        try:
-            seeds = tuple(int(x) for x in args.seeds.split(","))
-        except ValueError:
-            raise ValueError(f"--seeds takes comma-separated integers, got {args.seeds!r}") from None
+        seeds = parse_seed_list(args.seeds)
         overrides.update(seeds=seeds, search_seed=seeds[0])
     if args.scales:
         overrides["search_scales"] = tuple(float(x) for x in args.scales.split(","))

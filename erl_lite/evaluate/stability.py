@@ -36,7 +36,8 @@ def load(folder: str | Path) -> dict:
 
 def outcomes(data: dict, budget: int) -> dict:
     """{seed: (dynamics rank at ``budget``, reach so far at ``budget`` as a fraction of the furthest)}."""
-    furthest = GridWorld.from_name(data["maze"]).distances(GridWorld.from_name(data["maze"]).start).max()
+    env = GridWorld.from_name(data["maze"])
+    furthest = env.distances(env.start).max()
     out = {}
     for seed, h in data["histories"].items():
         updates = np.asarray(h["update"])
