@@ -2,6 +2,13 @@
 
     python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000 [--out results/stability]
     ATEN_CPU_CAPABILITY=default python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000
+    python benchmarks/verdict_stability.py --verdicts all --seeds 5-9 [--figures fig4,fig5]
+
+``--verdicts``: every gridworld claim's main check (:mod:`erl_lite.evaluate.main_checks`, the function
+the chapters call) computed with ``--seeds`` at the book budget, each figure's runs from the run store
+(trained if missing: point ``ERL_RUN_DIR`` at a store of their own), stored figure by figure in
+``--out/verdicts-seeds-<first>-<last>-<kernels>.json`` (a figure already there is kept, so a stopped
+study goes on where it stopped); :func:`erl_lite.evaluate.stability.verdict_table` compares the files.
 
 Trains Algorithm 1's default run of ``--maze`` (the book's settings, non-uniform prior) for ``--updates``
 updates, every seed of ``--seeds`` together (:func:`erl_lite.experiments.train_together`), and stores each
@@ -27,6 +34,7 @@ from pathlib import Path
 import torch
 
 from erl_lite import config as C
+from erl_lite.evaluate.main_checks import FIGURES
 from erl_lite.experiments import PRESETS, train_together
 from erl_lite.runs import write_json
 
@@ -41,6 +49,45 @@ def parse_seeds(text: str) -> list[int]:
     return [int(x) for x in text.split(",")]
 
 
+def provenance(argv) -> dict:
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = bool(subprocess.run(["git", "status", "--porcelain", "erl_lite"], capture_output=True,
+                                text=True).stdout.strip())
+    return dict(command="python benchmarks/verdict_stability.py " + " ".join(argv or __import__("sys").argv[1:]),
+                git_commit=commit, uncommitted_package_changes=dirty,
+                machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
+
+
+def verdicts(args, argv) -> int:
+    """The ``--verdicts`` study: each figure's main check on ``--seeds``, stored as it finishes."""
+    from erl_lite.evaluate.main_checks import compute
+    from erl_lite.runs import kernels
+
+    figures = FIGURES if args.verdicts == "all" else tuple(args.verdicts.split(","))
+    unknown = [f for f in figures if f not in FIGURES]
+    if unknown:
+        raise SystemExit(f"unknown figure(s) {', '.join(unknown)}; choose from {', '.join(FIGURES)}")
+    seeds = parse_seeds(args.seeds)
+    path = Path(args.out) / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{kernels().lower()}.json"
+    data = json.loads(path.read_text()) if path.is_file() else dict(
+        seeds=seeds, kernels=kernels(), aten_cpu_capability=os.environ.get("ATEN_CPU_CAPABILITY", ""),
+        budget=C.get_budget(), figures={})
+    if data["seeds"] != seeds:
+        raise SystemExit(f"{path} holds seeds {data['seeds']}, not {seeds}")
+    for fig in figures:
+        if fig in data["figures"]:
+            print(f"{fig}: kept from {path}")
+            continue
+        t0, started = time.perf_counter(), datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        out = compute(fig, seeds, progress=True)
+        out.update(provenance(argv), started_utc=started, wall_s=round(time.perf_counter() - t0, 1))
+        data["figures"][fig] = out
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(path, data)
+        print(f"{fig}: {out['status']} ({out['wall_s']:.0f} s) -> {path}", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--maze", choices=("umaze", "tmaze", "fourrooms"))
@@ -48,7 +95,11 @@ def main(argv=None) -> int:
     parser.add_argument("--updates", type=int, default=C.BUDGET_UPDATES["paper"])
     parser.add_argument("--out", default="results/stability")
     parser.add_argument("--report", action="store_true", help="print the study's verdicts from --out and stop")
+    parser.add_argument("--verdicts", metavar="FIGURES",
+                        help="'all' or a comma list of " + ", ".join(FIGURES) + ": their main checks on --seeds")
     args = parser.parse_args(argv)
+    if args.verdicts:
+        return verdicts(args, argv)
     if args.report:
         from erl_lite.evaluate import stability
 

@@ -34,16 +34,39 @@ PRIORS = ("nonuniform", "uniform")
 
 
 # --- the runs -------------------------------------------------------------------------------
-def progression_specs(budget: str | None = None) -> list[dict]:
-    """The default ERL runs: every maze, :data:`SEEDS` (maze-major order)."""
-    return [spec("erl", m, seed=s, budget=budget) for m in MAZES for s in SEEDS]
+def progression_specs(budget: str | None = None, seeds=None) -> list[dict]:
+    """The default ERL runs: every maze, ``seeds`` (default :data:`SEEDS`; maze-major order)."""
+    return [spec("erl", m, seed=s, budget=budget) for m in MAZES for s in (SEEDS if seeds is None else seeds)]
 
 
-def ablation_specs(budget: str | None = None, prior: str | None = None) -> list[dict]:
-    """The beta' = 0 runs of Appendix A (one prior, or both when ``prior`` is None)."""
+def ablation_specs(budget: str | None = None, prior: str | None = None, seeds=None) -> list[dict]:
+    """The beta' = 0 runs of Appendix A (one prior, or both when ``prior`` is None), with ``seeds`` on
+    every maze (default :data:`ABLATION_SEEDS`, per maze)."""
     priors = PRIORS if prior is None else (prior,)
     return [spec("erl", m, prior=p, seed=s, budget=budget, boredom_weight=0.0)
-            for p in priors for m in MAZES for s in ABLATION_SEEDS[m]]
+            for p in priors for m in MAZES for s in (ABLATION_SEEDS[m] if seeds is None else seeds)]
+
+
+def ablation_runs(prior: str, budget: str | None = None, seeds=None, ablation_seeds=None,
+                  progress: bool = False) -> tuple[dict, dict]:
+    """({maze: {seed: beta' = 0 run}}, {maze: {seed: default run}}) of one prior, from the run store
+    (trained if missing); ``seeds`` and ``ablation_seeds`` as in :func:`progression_specs` and
+    :func:`ablation_specs`."""
+    from .experiments import get_runs
+
+    specs_ab, specs_def = ablation_specs(budget, prior, ablation_seeds), progression_specs(budget, seeds)
+    runs = get_runs(specs_ab + specs_def, progress=progress)
+    return runs_by_maze(specs_ab, runs[:len(specs_ab)]), runs_by_maze(specs_def, runs[len(specs_ab):])
+
+
+def ablation_summary(ablation: dict, default: dict) -> dict:
+    """{maze: {"ablation" | "default": {seed: :func:`final_numbers`}}} of :func:`ablation_runs`' runs."""
+    out = {}
+    for maze in ablation:
+        env = GridWorld.from_name(maze)
+        out[maze] = {"ablation": {s: final_numbers(r, env) for s, r in ablation[maze].items()},
+                     "default": {s: final_numbers(r, env) for s, r in default[maze].items()}}
+    return out
 
 
 def chapter_specs(budget: str | None = None) -> list[dict]:

@@ -2,7 +2,9 @@
 
 A run's directory is ``<root>/<kind>-<hash>`` where the hash covers the
 resolved config, the package version, the fingerprint of the package's source
-(:func:`source_fingerprint`) and, for a layout file, the layout's text, so a
+(:func:`source_fingerprint`), the CPU kernels torch runs (:func:`kernels`: another instruction set
+gives other floats, so a run trained under ``ATEN_CPU_CAPABILITY=default`` is not the native one)
+and, for a layout file, the layout's text, so a
 chapter that asks for a run another chapter already trained loads it instead of
 training it again, and a change of the code that trains never loads a stale
 result.
@@ -110,10 +112,20 @@ def source_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
+def kernels() -> str:
+    """The CPU capability torch's kernels run with: ``AVX2``, ``AVX512``, ... natively, ``DEFAULT`` under
+    ``ATEN_CPU_CAPABILITY=default`` (the non-vectorised kernels, whose ``tanh`` gives other bits)."""
+    import torch
+
+    return torch.backends.cpu.get_cpu_capability()
+
+
 def config_hash(cfg) -> str:
     """16 hex digits of sha256 over the config (as JSON, sorted keys), the package version, the
-    :func:`source_fingerprint` and, when the config's ``env`` is a layout file, the layout's text."""
-    payload = {"config": identity(cfg), "version": __version__, "source": source_fingerprint()}
+    :func:`source_fingerprint`, the :func:`kernels` and, when the config's ``env`` is a layout file,
+    the layout's text."""
+    payload = {"config": identity(cfg), "version": __version__, "source": source_fingerprint(),
+               "kernels": kernels()}
     env = getattr(cfg, "env", None)
     if isinstance(env, str) and not _builtin_maze(env) and os.path.isfile(env):
         payload["layout"] = Path(env).read_text()

@@ -13,9 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..envs.gridworld import GridWorld
-from ..experiments import get_runs
-from ..progression import (ABLATION_SEEDS, MAZES, ablation_specs, final_numbers, progression_specs,
-                           runs_by_maze, snapshot_table)
+from ..progression import ABLATION_SEEDS, MAZES, ablation_runs, ablation_summary, snapshot_table
 from . import register, style
 from .fig3 import plot_curves
 
@@ -30,23 +28,8 @@ def _final_row(fig_axes, by_maze, seed=0, title=""):
                      fontsize=9)
 
 
-def _summary(ablation, default):
-    out = {}
-    for maze in MAZES:
-        env = GridWorld.from_name(maze)
-        out[maze] = {
-            "ablation": {s: final_numbers(r, env) for s, r in ablation[maze].items()},
-            "default": {s: final_numbers(r, env) for s, r in default[maze].items()},
-        }
-    return out
-
-
 def _ablation_figure(prior: str, budget: str | None, name: str):
-    specs_ab = ablation_specs(budget, prior)
-    specs_def = progression_specs(budget)
-    runs = get_runs(specs_ab + specs_def)
-    ablation = runs_by_maze(specs_ab, runs[:len(specs_ab)])
-    default = runs_by_maze(specs_def, runs[len(specs_ab):])
+    ablation, default = ablation_runs(prior, budget)
     fig = plt.figure(figsize=(15, 8.5))
     gs = fig.add_gridspec(2, 6, height_ratios=[1, 0.9], hspace=0.45, wspace=1.2)
     prior_words = "non-uniform prior" if prior == "nonuniform" else "uniform prior"
@@ -62,7 +45,7 @@ def _ablation_figure(prior: str, budget: str | None, name: str):
     fig.suptitle(f"{name}: representations learned without the boredom term ($\\beta' = 0$), {prior_words}",
                  y=0.99)
     data = {"prior": prior, "seeds": {m: list(ABLATION_SEEDS[m]) for m in MAZES},
-            "summary": _summary(ablation, default),
+            "summary": ablation_summary(ablation, default),
             "ablation": {m: {s: snapshot_table(r, GridWorld.from_name(m)) for s, r in ablation[m].items()}
                          for m in MAZES}}
     return fig, data
