@@ -55,7 +55,11 @@ def default_root() -> Path:
 # config, which the key holds, and calls the trainers), the chapters' run specs (a spec is a config
 # too) and where a run trains (executors: a run's result does not depend on it). Everything else counts.
 NOT_FINGERPRINTED = ("__main__.py", "data", "executors.py", "figures", "progression.py", "pytest_plugin.py",
-                     "records.py", "scoreboard.py", "widgets.py")
+                     "records.py", "scoreboard.py", "statements.py", "widgets.py",
+                     # the verdicts: computed from stored runs when a chapter runs, never stored themselves
+                     "evaluate/fig3.py", "evaluate/fig9_fig10.py", "evaluate/main_checks.py",
+                     "evaluate/stability.py", "evaluate/verdict.py")
+"""Top-level modules and folders, or paths under the package, whose code no stored run depends on"""
 SOURCE_SUFFIXES = (".py", ".txt", ".json", ".xml")  # code and the data it reads (envs/maps/*.txt)
 
 
@@ -65,6 +69,7 @@ def _read_sources(root: Path) -> dict[str, bytes]:
     for path in sorted(root.rglob("*")):
         rel = path.relative_to(root)
         if (path.is_file() and path.suffix in SOURCE_SUFFIXES and rel.parts[0] not in NOT_FINGERPRINTED
+                and rel.as_posix() not in NOT_FINGERPRINTED
                 and not any(part.startswith(".") or part == "__pycache__" for part in rel.parts)):
             out[rel.as_posix()] = path.read_bytes()
     return out

@@ -47,6 +47,20 @@ def test_hash_depends_on_the_package_version(monkeypatch):
     assert config_hash(ERLConfig()) != before
 
 
+def test_hash_depends_on_the_cpu_kernels(monkeypatch):
+    """A run under ATEN_CPU_CAPABILITY=default (other floats) is never read back as the native one."""
+    native = runs.kernels()
+    before = config_hash(ERLConfig())
+    monkeypatch.setattr(runs, "kernels", lambda: "DEFAULT" if native != "DEFAULT" else "AVX2")
+    assert config_hash(ERLConfig()) != before
+
+
+def test_kernels_names_torchs_cpu_capability():
+    import torch
+
+    assert runs.kernels() == torch.backends.cpu.get_cpu_capability()
+
+
 def test_run_once_then_load(tmp_path):
     store = RunStore(tmp_path)
     calls = []
@@ -122,6 +136,7 @@ def test_the_key_changes_with_the_trainers_code_and_not_with_its_docstrings(tmp_
                                   "from __future__ import annotations\n# a new comment\n\n")},
         "constant": {"losses.py": ("attract = 0.5 * ((phi_u - phi_v) ** 2)",  # the Laplacian objective's 1/2
                                    "attract = 0.25 * ((phi_u - phi_v) ** 2)")},
+        "verdicts": {"evaluate/verdict.py": ("MOST = 0.5", "MOST = 0.6")},  # read when a chapter runs, not stored
     }
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     procs = {}
@@ -137,7 +152,8 @@ def test_the_key_changes_with_the_trainers_code_and_not_with_its_docstrings(tmp_
         out[name] = json.loads(stdout.strip().splitlines()[-1])
         assert Path(out[name][0]).is_relative_to(tmp_path / name)  # the copy was imported, not the package
     same, docstrings, constant = out["same"], out["docstrings"], out["constant"]
-    assert docstrings[1:] == same[1:]  # comments and docstrings keep every stored run (and the path is not in it)
+    assert docstrings[1:] == same[1:]
+    assert out["verdicts"][1:] == same[1:]  # comments and docstrings keep every stored run (and the path is not in it)
     assert constant[1] != same[1]
     assert constant[2] != same[2] and constant[3] != same[3]  # a changed trainer: every config gets a new key
 

@@ -7,8 +7,9 @@ takes the numbers its chapter computes and returns ``(class, {check: Verdict})``
 * :func:`fig3`: per maze, the rate of seeds whose final dynamics rank orders the maze (:mod:`.fig3`);
 * :func:`fig4_fig5`: per maze, ours minus Lap-rep (d = 2, non-uniform prior) on the final return of
   the linear critic (Figure 4) or the actor-critic (Figure 5), above 0 (:func:`.protocol.final_returns`);
-* :func:`fig7`: per maze, the shaped rewards against the two the paper calls uninformative: ours dense
-  minus L2 (deceptive: it ignores the walls) and ours mix minus sparse (no signal), final success rate;
+* :func:`fig7`: per maze, ours dense and ours mix each minus the sparse reward on the final success rate
+  (the paper's "effective in reward shaping": better than the task's own reward); the comparisons with
+  L2 (deceptive only where a wall stands between s0 and g) and Lap-rep are reported beside it;
 * :func:`fig8`: per maze, ours' mean final success above 0.5 and DCO's below it (:func:`.hierarchy.verdicts`);
 * :func:`fig9_fig10`: per maze, ERL minus beta' = 0 on the reach so far (Figure 9) or the final dynamics
   rank (Figure 10) (:mod:`.fig9_fig10`);
@@ -29,9 +30,8 @@ import numpy as np
 from . import verdict as V
 
 FIGURES = ("fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "appendix_c")
-FIG7_MAIN = (("erl-dense", "l2"), ("erl-mix", "sparse"))
-"""Figure 7's main comparisons (ours, other): the paper's reason for shaping, the rewards it calls
-deceptive and uninformative; the comparisons with Lap-rep are reported beside them"""
+FIG7_MAIN = (("erl-dense", "sparse"), ("erl-mix", "sparse"))
+"""Figure 7's main comparisons (ours, other): each shaped reward of ours against the sparse task reward"""
 
 
 def fig3(per_maze: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> tuple[str, dict]:

@@ -1,0 +1,75 @@
+"""The main checks of the gridworld claims (erl_lite.evaluate.main_checks) on inputs whose class is known."""
+import numpy as np
+import pytest
+
+from erl_lite.evaluate import main_checks as M
+from erl_lite.evaluate import verdict as V
+
+SEEDS = 5
+
+
+def curves(diffs: dict) -> dict:
+    """Fake evaluation curves: per maze, ours' final return is Lap-rep's plus ``diffs[maze]`` on every
+    seed, with a seed-to-seed spread of 0.01."""
+    rng = np.random.default_rng(0)
+    out = {}
+    for maze, d in diffs.items():
+        base = rng.normal(0.5, 0.01, SEEDS)
+        out[maze, "laprep"] = [{"return": np.full(20, b)} for b in base]
+        out[maze, "erl"] = [{"return": np.full(20, b + d)} for b in base]
+    return out
+
+
+@pytest.mark.parametrize("diffs, status", [
+    ({"umaze": 0.2, "tmaze": 0.2}, V.REPRODUCES),
+    ({"umaze": 0.2, "tmaze": -0.2}, V.FAILS),
+    ({"umaze": 0.2, "tmaze": 0.0}, V.INCONCLUSIVE),
+])
+def test_figures_4_and_5_need_ours_above_laprep_in_every_maze(diffs, status):
+    got, per = M.fig4_fig5(curves(diffs))
+    assert got == status and set(per) == set(diffs)
+    for maze, d in diffs.items():
+        assert per[maze].estimate == pytest.approx(d, abs=1e-9)
+
+
+def shaping_result(success: dict) -> dict:
+    """A fake reward-shaping result: every seed of ``variant`` succeeds at ``success[variant]`` plus noise."""
+    rng = np.random.default_rng(1)
+    variants = list(success)
+    rows = np.concatenate([np.clip(success[v] + rng.normal(0, 0.02, (SEEDS, 10)), 0, 1) for v in variants])
+    return {"variants": variants, "success": rows,
+            "seeds": [s for _ in variants for s in range(SEEDS)]}
+
+
+def test_figure_7_compares_ours_dense_and_mix_with_the_sparse_task_reward():
+    good = shaping_result({"erl-dense": 0.9, "erl-mix": 0.9, "l2": 0.2, "sparse": 0.1})
+    bad = shaping_result({"erl-dense": 0.05, "erl-mix": 0.9, "l2": 0.8, "sparse": 0.4})
+    status, per = M.fig7({"umaze": good, "tmaze": good})
+    assert status == V.REPRODUCES and len(per) == 2 * len(M.FIG7_MAIN)
+    status, per = M.fig7({"umaze": good, "tmaze": bad})
+    assert status == V.FAILS and per["tmaze: erl-dense vs sparse"].status == V.FAILS
+
+
+def test_appendix_c_counts_the_seeds_whose_skills_start_random_and_sharpen():
+    good = {"ratio": [0.95, 0.5], "entropy_low": [1.3, 0.6]}
+    flat = {"ratio": [0.5, 0.95], "entropy_low": [1.3, 0.6]}  # nearer 1 late: not Appendix C's picture
+    assert M.appendix_c_seed(good) and not M.appendix_c_seed(flat)
+    assert not M.appendix_c_seed({"ratio": [0.95, 0.5], "entropy_low": [0.6, 1.3]})
+    status, per = M.appendix_c({s: good for s in range(10)})
+    assert status == V.REPRODUCES and per["umaze"].successes == 10
+    status, per = M.appendix_c({s: (good if s < 5 else flat) for s in range(10)})
+    assert status == V.INCONCLUSIVE and per["umaze"].seeds_needed is None  # exactly at one half
+
+
+def test_an_unknown_figure_is_a_one_line_error():
+    with pytest.raises(ValueError, match="unknown figure 'fig6'"):
+        M.compute("fig6", (0, 1), "smoke")
+
+
+def test_compute_gives_every_figures_check_on_the_seeds_asked_for(tmp_path, monkeypatch):
+    monkeypatch.setenv("ERL_RUN_DIR", str(tmp_path))
+    out = M.compute("fig3", (3, 4), "smoke")
+    assert out["status"] in V.CLASSES
+    assert set(out["checks"]) == {"umaze", "tmaze", "fourrooms"}
+    assert all(c["n"] == 2 for c in out["checks"].values())
+    assert all(len(v) == 2 for v in out["per_seed"].values())
