@@ -73,3 +73,20 @@ def test_compute_gives_every_figures_check_on_the_seeds_asked_for(tmp_path, monk
     assert set(out["checks"]) == {"umaze", "tmaze", "fourrooms"}
     assert all(c["n"] == 2 for c in out["checks"].values())
     assert all(len(v) == 2 for v in out["per_seed"].values())
+
+
+def hierarchy_result(ours, dco) -> dict:
+    """Fake Figure 8 curves: each seed's success at ``ours`` / ``dco`` (a number, or one per seed) plus noise."""
+    rng = np.random.default_rng(2)
+    success = np.concatenate([np.clip(np.broadcast_to(np.asarray(p, float)[..., None], (SEEDS, 30))
+                                      + rng.normal(0, 0.02, (SEEDS, 30)), 0, 1) for p in (ours, dco)])
+    return {"agents": [(v, s) for v in ("ours", "dco") for s in range(SEEDS)], "success": success}
+
+
+def test_figure_8_needs_ours_above_one_half_and_dco_below_it_in_every_maze():
+    status, per = M.fig8({"umaze": hierarchy_result(0.9, 0.1), "tmaze": hierarchy_result(0.8, 0.2)})
+    assert status == V.REPRODUCES and per["tmaze: DCO below 0.5"].estimate == pytest.approx(0.3, abs=0.02)
+    status, per = M.fig8({"umaze": hierarchy_result(0.9, 0.1), "tmaze": hierarchy_result(0.8, 0.9)})
+    assert status == V.FAILS and per["tmaze: DCO below 0.5"].status == V.FAILS  # DCO succeeds: the claim fails
+    status, _ = M.fig8({"umaze": hierarchy_result(0.9, [0.1, 0.9, 0.2, 0.8, 0.5])})  # DCO's seeds around 0.5
+    assert status == V.INCONCLUSIVE

@@ -81,3 +81,33 @@ def test_both_kernels_pool_into_one_set_of_runs():
     both = stability.pooled(study, "umaze", 100)
     assert both["runs"] == 20 and both["verdict"].successes == 17 and both["verdict"].status == V.REPRODUCES
     assert stability.pooled({("umaze", "AVX2"): study[("umaze", "AVX2")]}, "umaze", 100) is None
+
+
+def verdicts_file(folder, seeds, kernels, figures):
+    """A verdicts study file: {figure: (class, {check: Verdict})}."""
+    data = dict(seeds=list(seeds), kernels=kernels, budget="book", figures={
+        f: dict(status=status, checks={k: v.to_dict() for k, v in checks.items()}, per_seed={})
+        for f, (status, checks) in figures.items()})
+    (folder / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{kernels.lower()}.json").write_text(json.dumps(data))
+
+
+def test_the_verdict_study_compares_seeds_under_one_kernel_and_kernels_on_the_same_seeds(tmp_path):
+    high = V.rate_verdict([True] * 5)  # 5 of 5: reproduces, [0.57, 1]
+    low = V.rate_verdict([True] * 3 + [False] * 2)  # 3 of 5: inconclusive, [0.23, 0.88]
+    verdicts_file(tmp_path, range(0, 5), "AVX2", {"fig3": (high.status, {"umaze": high})})
+    verdicts_file(tmp_path, range(5, 10), "AVX2", {"fig3": (low.status, {"umaze": low})})
+    verdicts_file(tmp_path, range(0, 5), "DEFAULT", {"fig3": (high.status, {"umaze": high})})
+    verdicts_file(tmp_path, range(5, 10), "DEFAULT", {})  # nothing computed yet
+    study = stability.load_verdicts(tmp_path)
+    assert stability.load(tmp_path) == {}  # the verdicts files are not Figure 3's history files
+    assert set(study) == {(f"seeds {a}-{b}", k) for a, b in ((0, 4), (5, 9)) for k in ("AVX2", "DEFAULT")}
+    pairs = stability.verdict_pairs(study)
+    assert len(pairs) == 4 and all((a[0] == b[0]) != (a[1] == b[1]) for a, b in pairs)  # never both changed
+    rows = {(r["a"], r["b"]): r for r in stability.verdict_agreement(study)}
+    assert set(rows) == {(("seeds 0-4", "AVX2"), ("seeds 0-4", "DEFAULT")),
+                         (("seeds 0-4", "AVX2"), ("seeds 5-9", "AVX2"))}  # pairs that both hold fig3
+    kernels = rows[("seeds 0-4", "AVX2"), ("seeds 0-4", "DEFAULT")]
+    assert kernels["agree"] and kernels["decided"]
+    seeds = rows[("seeds 0-4", "AVX2"), ("seeds 5-9", "AVX2")]
+    assert seeds["agree"] is False and not seeds["decided"]  # another class (and 1.0 is outside [0.23, 0.88])
+    assert isinstance(study["seeds 0-4", "AVX2"]["figures"]["fig3"]["checks"]["umaze"], V.Verdict)

@@ -30,6 +30,17 @@ import numpy as np
 from . import verdict as V
 
 FIGURES = ("fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "appendix_c")
+MAIN_CHECKS = {
+    "fig3": "Figure 3: seeds whose final dynamics rank is at least 0.9, every maze",
+    "fig4": "Figure 4: ours minus Lap-rep (d = 2), final return of the linear critic, every maze",
+    "fig5": "Figure 5: ours minus Lap-rep (d = 2), final return of the actor-critic, every maze",
+    "fig7": "Figure 7 (gridworlds): ours dense and mix minus sparse, final success rate, every maze",
+    "fig8": "Figure 8 (gridworlds): ours' final success above 0.5 and DCO's below, every maze",
+    "fig9": "Figure 9: ERL minus beta' = 0 (non-uniform prior), reach so far, margin 0.1, every maze",
+    "fig10": "Figure 10: ERL minus beta' = 0 (uniform prior), final dynamics rank, margin 0.05, every maze",
+    "appendix_c": "Appendix C: U-maze seeds whose skills step like a random walk early and sharpen",
+}
+"""Each figure's main check, in words"""
 FIG7_MAIN = (("erl-dense", "sparse"), ("erl-mix", "sparse"))
 """Figure 7's main comparisons (ours, other): each shaped reward of ours against the sparse task reward"""
 
@@ -68,15 +79,16 @@ def fig7(results: dict, fraction: float = 0.1, pairs=FIG7_MAIN) -> tuple[str, di
 
 def fig8(results: dict, fraction: float = 0.1) -> tuple[str, dict]:
     """Figure 8's ``results`` ({maze: :func:`erl_lite.evaluate.hierarchy.get_hierarchy`'s dict}) ->
-    (class, {"maze: ours" | "maze: DCO": Verdict of the mean final success against 0.5}). The claim needs
-    ours above 0.5 and DCO below it in every maze, so DCO's verdict enters with its class turned round."""
-    from .hierarchy import verdicts
+    (class, {"maze: ours above 0.5": Verdict of ours' mean final success minus 0.5, "maze: DCO below 0.5":
+    Verdict of 0.5 minus DCO's}): the claim needs both in every maze, so each check reads as the claim's."""
+    from .hierarchy import final_values
 
-    per, classes = {}, []
-    for row in verdicts(results, fraction):
-        per[f"{row['env']}: ours"], per[f"{row['env']}: DCO"] = row["ours_verdict"], row["dco_verdict"]
-        classes.append(row["status"])
-    return V.all_of(classes), per
+    per = {}
+    for m, res in results.items():
+        ours, dco = (final_values(res, v, "success", fraction) for v in ("ours", "dco"))
+        per[f"{m}: ours above 0.5"] = V.mean_verdict(ours - 0.5)
+        per[f"{m}: DCO below 0.5"] = V.mean_verdict(0.5 - dco)
+    return V.all_of(list(per.values())), per
 
 
 def fig9_fig10(summary: dict, figure: str) -> tuple[str, dict]:

@@ -166,3 +166,58 @@ def at_budget(study: dict, maze: str, budget: int) -> str:
         parts.append(f"{kernels} kernels {v.describe()}, failure rate {1 - v.estimate:.0%} (commit "
                      f"`{data['git_commit'][:7]}`, {data['machine']})")
     return "" if not parts else f"in the stability study at {budget:,} updates: " + "; ".join(parts)
+
+
+# --- every gridworld verdict's main check on other seeds and kernels (verdict_stability.py --verdicts) -----
+def load_verdicts(folder: str | Path) -> dict:
+    """{(seeds, kernels): the file's dict} of every ``verdicts-seeds-<first>-<last>-<kernels>.json`` in
+    ``folder``, ``seeds`` as ``"seeds 5-9"``; each check's verdict as a :class:`~.verdict.Verdict`."""
+    out = {}
+    for path in sorted(Path(folder).glob("verdicts-seeds-*.json")):
+        data = json.loads(path.read_text())
+        for fig in data["figures"].values():
+            fig["checks"] = {k: _verdict(v) for k, v in fig["checks"].items()}
+        out[f"seeds {data['seeds'][0]}-{data['seeds'][-1]}", data["kernels"]] = data
+    return out
+
+
+def _verdict(d: dict) -> V.Verdict:
+    from dataclasses import fields
+
+    return V.Verdict(**{f.name: d[f.name] for f in fields(V.Verdict)})
+
+
+def _agree_checks(a: dict, b: dict) -> bool | None:
+    """Same class for the figure and, check by check, each estimate inside the other's interval; None
+    when a check has no interval (one seed)."""
+    if any(not np.isfinite(v.low) for fig in (a, b) for v in fig["checks"].values()):
+        return None
+    return a["status"] == b["status"] and all(
+        a["checks"][k].low <= b["checks"][k].estimate <= a["checks"][k].high
+        and b["checks"][k].low <= a["checks"][k].estimate <= b["checks"][k].high for k in a["checks"])
+
+
+def verdict_pairs(studies: dict) -> list[tuple]:
+    """The variations the study compares: the same kernels on two sets of seeds, and the same seeds
+    under two kernels: [((seeds, kernels), (seeds, kernels))]."""
+    keys = sorted(studies)
+    return [(a, b) for i, a in enumerate(keys) for b in keys[i + 1:] if (a[0] == b[0]) != (a[1] == b[1])]
+
+
+def verdict_agreement(studies: dict) -> list[dict]:
+    """Per figure and pair of variations (:func:`verdict_pairs`) that both hold it: {figure, a, b,
+    classes (a's, b's), agree (same class and each estimate inside the other's interval, or None),
+    decided (both classes decided: an agreement of two inconclusive verdicts decides nothing)}."""
+    out = []
+    from .main_checks import FIGURES
+
+    held = {f for d in studies.values() for f in d["figures"]}
+    figures = [f for f in FIGURES if f in held]
+    for fig in figures:
+        for a, b in verdict_pairs(studies):
+            fa, fb = studies[a]["figures"].get(fig), studies[b]["figures"].get(fig)
+            if fa is not None and fb is not None:
+                out.append(dict(figure=fig, a=a, b=b, classes=(fa["status"], fb["status"]),
+                                agree=_agree_checks(fa, fb),
+                                decided=V.INCONCLUSIVE not in (fa["status"], fb["status"])))
+    return out
