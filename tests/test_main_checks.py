@@ -90,3 +90,13 @@ def test_figure_8_needs_ours_above_one_half_and_dco_below_it_in_every_maze():
     assert status == V.FAILS and per["tmaze: DCO below 0.5"].status == V.FAILS  # DCO succeeds: the claim fails
     status, _ = M.fig8({"umaze": hierarchy_result(0.9, [0.1, 0.9, 0.2, 0.8, 0.5])})  # DCO's seeds around 0.5
     assert status == V.INCONCLUSIVE
+
+
+def test_figure_8_without_dco_can_fail_but_never_reproduce():
+    ours_only = hierarchy_result(0.9, 0.1)
+    keep = [i for i, (v, _) in enumerate(ours_only["agents"]) if v == "ours"]
+    ours_only = {"agents": [ours_only["agents"][i] for i in keep], "success": ours_only["success"][keep]}
+    status, per = M.fig8({"antmaze": ours_only})
+    assert status == V.INCONCLUSIVE and list(per) == ["antmaze: ours above 0.5"]
+    failing = {"agents": ours_only["agents"], "success": ours_only["success"] * 0.05}
+    assert M.fig8({"antmaze": failing})[0] == V.FAILS

@@ -78,17 +78,21 @@ def fig7(results: dict, fraction: float = 0.1, pairs=FIG7_MAIN) -> tuple[str, di
 
 
 def fig8(results: dict, fraction: float = 0.1) -> tuple[str, dict]:
-    """Figure 8's ``results`` ({maze: :func:`erl_lite.evaluate.hierarchy.get_hierarchy`'s dict}) ->
-    (class, {"maze: ours above 0.5": Verdict of ours' mean final success minus 0.5, "maze: DCO below 0.5":
-    Verdict of 0.5 minus DCO's}): the claim needs both in every maze, so each check reads as the claim's."""
-    from .hierarchy import final_values
+    """Figure 8's ``results`` ({maze: :func:`erl_lite.evaluate.hierarchy.get_hierarchy`'s dict, or
+    :mod:`.hierarchy_mujoco`'s, the same layout}) -> (class, {"maze: ours above 0.5": Verdict of ours'
+    mean final success minus 0.5, "maze: DCO below 0.5": Verdict of 0.5 minus DCO's}): the claim needs
+    both in every maze, so each check reads as the claim's. A maze where DCO was not run cannot
+    reproduce the claim (at best inconclusive) and has no DCO check."""
+    from .hierarchy import agent_rows, final_values
 
-    per = {}
+    per, classes = {}, []
     for m, res in results.items():
-        ours, dco = (final_values(res, v, "success", fraction) for v in ("ours", "dco"))
-        per[f"{m}: ours above 0.5"] = V.mean_verdict(ours - 0.5)
-        per[f"{m}: DCO below 0.5"] = V.mean_verdict(0.5 - dco)
-    return V.all_of(list(per.values())), per
+        per[f"{m}: ours above 0.5"] = V.mean_verdict(final_values(res, "ours", "success", fraction) - 0.5)
+        if agent_rows(res, "dco"):
+            per[f"{m}: DCO below 0.5"] = V.mean_verdict(0.5 - final_values(res, "dco", "success", fraction))
+        else:
+            classes.append(V.INCONCLUSIVE)
+    return V.all_of(classes + list(per.values())), per
 
 
 def fig9_fig10(summary: dict, figure: str) -> tuple[str, dict]:
