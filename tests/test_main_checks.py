@@ -100,3 +100,15 @@ def test_figure_8_without_dco_can_fail_but_never_reproduce():
     assert status == V.INCONCLUSIVE and list(per) == ["antmaze: ours above 0.5"]
     failing = {"agents": ours_only["agents"], "success": ours_only["success"] * 0.05}
     assert M.fig8({"antmaze": failing})[0] == V.FAILS
+
+
+def test_section_3_needs_the_uniform_prior_above_the_non_uniform_by_the_margin_for_both_methods():
+    seeds = np.linspace(-0.01, 0.01, SEEDS)
+    ranks = {(n, "umaze", "uniform"): 0.99 + seeds for n in ("eq. (4)", "Lap-rep")}
+    ranks.update({(n, "umaze", "nonuniform"): 0.3 + seeds for n in ("eq. (4)", "Lap-rep")})
+    status, per = M.sec3(ranks)
+    assert status == V.REPRODUCES and per["umaze: Lap-rep"].estimate == pytest.approx(0.69)
+    ranks["Lap-rep", "umaze", "nonuniform"] = 0.97 + seeds  # lost 0.02 only: below the margin
+    status, per = M.sec3(ranks)
+    assert status == V.FAILS and per["umaze: eq. (4)"].status == V.REPRODUCES
+    assert M.sec3({k: v[:1] for k, v in ranks.items()})[0] == V.INCONCLUSIVE  # one seed: no interval

@@ -4,6 +4,8 @@ Each claim's verdict is its main check, a class computed from one statistic per 
 (:mod:`erl_lite.evaluate.verdict`); the chapters report other checks beside it. Per figure, a function
 takes the numbers its chapter computes and returns ``(class, {check: Verdict})``:
 
+* :func:`sec3`: per maze and method (eq. (4) on random walks, Lap-rep), the dynamics rank of the uniform
+  prior's runs minus the non-uniform prior's, above :data:`DAMAGE_MARGIN` (the non-uniform prior damages);
 * :func:`fig3`: per maze, the rate of seeds whose final dynamics rank orders the maze (:mod:`.fig3`);
 * :func:`fig4_fig5`: per maze, ours minus Lap-rep (d = 2, non-uniform prior) on the final return of
   the linear critic (Figure 4) or the actor-critic (Figure 5), above 0 (:func:`.protocol.final_returns`);
@@ -29,8 +31,9 @@ import numpy as np
 
 from . import verdict as V
 
-FIGURES = ("fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "appendix_c")
+FIGURES = ("sec3", "fig3", "fig4", "fig5", "fig7", "fig8", "fig9", "fig10", "appendix_c")
 MAIN_CHECKS = {
+    "sec3": "Sec. 3: dynamics rank, uniform minus non-uniform prior, margin 0.05, eq. (4) and Lap-rep, every maze",
     "fig3": "Figure 3: seeds whose final dynamics rank is at least 0.9, every maze",
     "fig4": "Figure 4: ours minus Lap-rep (d = 2), final return of the linear critic, every maze",
     "fig5": "Figure 5: ours minus Lap-rep (d = 2), final return of the actor-critic, every maze",
@@ -43,6 +46,22 @@ MAIN_CHECKS = {
 """Each figure's main check, in words"""
 FIG7_MAIN = (("erl-dense", "sparse"), ("erl-mix", "sparse"))
 """Figure 7's main comparisons (ours, other): each shaped reward of ours against the sparse task reward"""
+
+
+DAMAGE_MARGIN = 0.05
+"""dynamics rank lost to the non-uniform prior that counts as damage (Sec. 3)"""
+SEC3_METHODS = {"eq. (4)": dict(method="erl", p_rw=1.0, boredom_weight=0.0), "Lap-rep": dict(method="laprep")}
+"""Sec. 3's representations learned from random walks: spec arguments (chapter 2's runs)"""
+
+
+def sec3(ranks: Mapping[tuple, Sequence[float]]) -> tuple[str, dict]:
+    """{(method, maze, prior): [per-seed final dynamics ranks]} -> (class, {"maze: method": Verdict of the
+    uniform prior's mean rank minus the non-uniform prior's, against :data:`DAMAGE_MARGIN`})."""
+    per = {}
+    for method, maze in dict.fromkeys((k[0], k[1]) for k in ranks):
+        per[f"{maze}: {method}"] = V.difference_verdict(ranks[method, maze, "uniform"],
+                                                        ranks[method, maze, "nonuniform"], DAMAGE_MARGIN)
+    return V.all_of(list(per.values())), per
 
 
 def fig3(per_maze: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> tuple[str, dict]:
@@ -140,6 +159,24 @@ def _erl_runs(seeds, budget, progress):
     return runs_by_maze(specs, get_runs(specs, progress=progress)), MAZES
 
 
+def _sec3(seeds, budget, progress):
+    from ..envs.gridworld import GridWorld
+    from ..experiments import get_runs, spec
+    from ..metrics import dynamics_rank
+    from ..progression import MAZES
+
+    keys = [(name, m, p, s) for name in SEC3_METHODS for m in MAZES for p in ("uniform", "nonuniform")
+            for s in seeds]
+    specs = [spec(SEC3_METHODS[n]["method"], m, prior=p, seed=s, budget=budget,
+                  **{k: v for k, v in SEC3_METHODS[n].items() if k != "method"}) for n, m, p, s in keys]
+    runs = get_runs(specs, progress=progress)
+    ranks = {}
+    for (n, m, p, _), r in zip(keys, runs):
+        ranks.setdefault((n, m, p), []).append(float(dynamics_rank(r["embedding"], GridWorld.from_name(m))))
+    status, checks = sec3(ranks)
+    return status, checks, {f"{m}: {n}, {p}": v for (n, m, p), v in ranks.items()}
+
+
 def _fig3(seeds, budget, progress):
     from ..envs.gridworld import GridWorld
     from ..progression import final_numbers
@@ -219,6 +256,6 @@ def _appendix_c(seeds, budget, progress):
     return status, checks, {"umaze": [float(u["ratio"][-1]) for u in utilities.values()]}
 
 
-_COMPUTE = {"fig3": _fig3, "fig4": _fig4_fig5("lfa"), "fig5": _fig4_fig5("control"), "fig7": _fig7,
+_COMPUTE = {"sec3": _sec3, "fig3": _fig3, "fig4": _fig4_fig5("lfa"), "fig5": _fig4_fig5("control"), "fig7": _fig7,
             "fig8": _fig8, "fig9": _fig9_fig10("fig9"), "fig10": _fig9_fig10("fig10"),
             "appendix_c": _appendix_c}
