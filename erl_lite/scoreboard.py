@@ -9,9 +9,9 @@ that budget says so, and which chapter would record it.
 
 Statuses, from the numbers: ``reproduces``, ``does not reproduce`` and ``inconclusive``
 (at the seeds it was measured on) from a per-seed statistic and its interval over seeds
-(:mod:`erl_lite.evaluate.verdict`); ``partly`` (:func:`status_from`: some of a chapter's
-checks hold, a claim not yet judged with intervals), and ``not tested`` (no chapter tests it
-yet). A record says its seeds, its interval and where its numbers come from (computed in
+(:mod:`erl_lite.evaluate.verdict`), or, for a claim measured without seeds to vary (an average over
+many thousands of walkers), from its checks (:func:`all_hold`); and ``not tested`` (no chapter tests it
+yet). There is no "partly": a claim whose main check fails does not reproduce, whatever else holds. A record says its seeds, its interval and where its numbers come from (computed in
 this build, or read from ``results/`` with their commit and machine).
 """
 from __future__ import annotations
@@ -24,8 +24,8 @@ from pathlib import Path
 from .config import get_budget
 from .runs import default_root, write_json
 
-STATUSES = ("reproduces", "inconclusive", "partly", "does not reproduce", "not tested")
-STATUS_MARKS = {"reproduces": "yes", "inconclusive": "inconclusive", "partly": "partly", "does not reproduce": "no",
+STATUSES = ("reproduces", "inconclusive", "does not reproduce", "not tested")
+STATUS_MARKS = {"reproduces": "yes", "inconclusive": "inconclusive", "does not reproduce": "no",
                 "not tested": "not tested"}
 COMPUTED = "computed in this build"
 
@@ -98,12 +98,13 @@ CLAIMS: dict[str, Claim] = {
 }
 
 
-def status_from(checks) -> str:
-    """``reproduces`` if every check holds, ``partly`` if some do, ``does not reproduce`` if none does."""
+def all_hold(checks) -> str:
+    """The class of a claim measured without seeds to vary (an average over many thousands of walkers,
+    no interval over runs): ``reproduces`` if every check holds, else ``does not reproduce``."""
     checks = [bool(c) for c in checks]
     if not checks:
-        raise ValueError("status_from needs at least one check")
-    return "reproduces" if all(checks) else "partly" if any(checks) else "does not reproduce"
+        raise ValueError("all_hold needs at least one check")
+    return "reproduces" if all(checks) else "does not reproduce"
 
 
 def stored_source(*folders: str) -> str:
@@ -138,7 +139,7 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
     Args:
         claim: a key of :data:`CLAIMS`.
         status: one of :data:`STATUSES`, computed from the numbers (:mod:`erl_lite.evaluate.verdict`,
-            or :func:`status_from`).
+            or :func:`all_hold`).
         measured: the numbers the status rests on, in words (Markdown).
         seeds: the seeds of the main check, in words ("0-2 per maze").
         interval: the main check's estimate and interval, in words.

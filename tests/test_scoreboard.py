@@ -13,27 +13,30 @@ def store(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_status_from_checks():
-    assert scoreboard.status_from([True, True]) == "reproduces"
-    assert scoreboard.status_from([True, False]) == "partly"
-    assert scoreboard.status_from([False, False]) == "does not reproduce"
+def test_a_claim_without_seeds_reproduces_only_if_every_check_holds():
+    assert scoreboard.all_hold([True, True]) == "reproduces"
+    assert scoreboard.all_hold([True, False]) == "does not reproduce"  # no "partly"
+    assert scoreboard.all_hold([False, False]) == "does not reproduce"
+    assert "partly" not in scoreboard.STATUSES
     with pytest.raises(ValueError):
-        scoreboard.status_from([])
+        scoreboard.all_hold([])
+    with pytest.raises(ValueError, match="unknown status"):
+        scoreboard.record("fig3", "partly", "x", budget="book")
 
 
 def test_record_is_written_per_budget_and_gathered(store):
-    shown = scoreboard.record("fig3", "partly", "rank 0.99, 0.97 and 0.60", budget="book")
-    assert "Figure 3: partly" in shown.data
+    shown = scoreboard.record("fig3", "does not reproduce", "rank 0.99, 0.97 and 0.60", budget="book")
+    assert "Figure 3: does not reproduce" in shown.data
     saved = json.loads(Path(store, "scoreboard", "book", "fig3.json").read_text())
-    assert saved["status"] == "partly" and saved["chapter"] == "06_progression"
+    assert saved["status"] == "does not reproduce" and saved["chapter"] == "06_progression"
     book = scoreboard.table("book")
     row = next(r for r in book.splitlines() if r.startswith("| Figure 3 |"))
-    assert "**partly**" in row and "rank 0.99, 0.97 and 0.60" in row and "<06_progression>" in row
+    assert "**no**" in row and "rank 0.99, 0.97 and 0.60" in row and "<06_progression>" in row
     # another budget does not see it
     smoke = scoreboard.table("smoke")
     assert "**not recorded**" in next(r for r in smoke.splitlines() if r.startswith("| Figure 3 |"))
     counts = scoreboard.counts("book")
-    assert counts["partly"] == 1 and counts["reproduces"] == 0
+    assert counts["does not reproduce"] == 1 and counts["reproduces"] == 0
     assert counts["not tested"] == sum(c.chapter is None and not c.own for c in scoreboard.CLAIMS.values())
     scoreboard.record("allo", "inconclusive", "cosines", budget="book", seeds="0-2", interval="[0.9, 1.0]")
     assert scoreboard.counts("book") == counts and scoreboard.counts("book", own=True)["inconclusive"] == 1
@@ -52,7 +55,7 @@ def test_every_claim_has_one_row_and_untested_claims_say_so(store):
 
 def test_bad_input_is_refused_and_nothing_written(store):
     with pytest.raises(ValueError, match="unknown claim"):
-        scoreboard.record("fig99", "partly", "x", budget="book")
+        scoreboard.record("fig99", "reproduces", "x", budget="book")
     with pytest.raises(ValueError, match="unknown status"):
         scoreboard.record("fig3", "maybe", "x", budget="book")
     assert not Path(store, "scoreboard").exists()
@@ -75,10 +78,10 @@ def test_the_scoreboard_page_executes_after_every_chapter_it_reads():
 
 
 def test_chapter_results_lists_that_chapters_records_only(store):
-    scoreboard.record("fig9", "partly", "reach 99% vs 100%", budget="book")
+    scoreboard.record("fig9", "inconclusive", "reach 99% vs 100%", budget="book")
     scoreboard.record("fig3", "reproduces", "rank 0.99", budget="book")
     text = scoreboard.chapter_results("07_ablations", "book")
-    assert "Figure 9: partly" in text and "reach 99% vs 100%" in text and "Figure 3" not in text
+    assert "Figure 9: inconclusive" in text and "reach 99% vs 100%" in text and "Figure 3" not in text
     with pytest.raises(ValueError, match="no record"):
         scoreboard.chapter_results("08_evaluation", "book")
 
