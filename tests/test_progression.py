@@ -34,34 +34,36 @@ def test_final_numbers_by_hand():
     assert out["spread"] == pytest.approx(np.sqrt(8.0))  # positions 0, 2, 4, 6, 8: rms distance to 4
 
 
-def summary(ab_reach, de_reach, ab_rank, de_rank):
-    row = lambda reach, rank: {0: dict(reach_fraction=reach, dynamics_rank=rank, coverage=0.5)}  # noqa: E731
-    return {"umaze": {"ablation": row(ab_reach, ab_rank), "default": row(de_reach, de_rank)}}
+def summary(ab_reach, de_reach, ab_rank, de_rank, seeds=5):
+    """A figure's summary on the U-maze: ``seeds`` runs per side at the given means, spread +-0.01."""
+    jitter = np.linspace(-0.01, 0.01, seeds)
+    rows = lambda reach, rank: {s: dict(reach_fraction=reach + j, dynamics_rank=rank + j, coverage=0.5)  # noqa: E731
+                                for s, j in enumerate(jitter)}
+    return {"umaze": {"ablation": rows(ab_reach, ab_rank), "default": rows(de_reach, de_rank)}}
 
 
 @pytest.mark.parametrize("ab, de, words", [
-    (0.5, 1.0, "exploration stopped short"),
-    (1.0, 0.95, "exploration did not stop short"),
-    (0.9, 0.6, "against the paper"),
+    (0.5, 1.0, "exploration stops short"),
+    (0.97, 0.95, "exploration does not stop short"),
+    (0.9, 0.6, "exploration does not stop short"),
 ])
-def test_exploration_wording_follows_the_numbers(ab, de, words):
-    text = fig9_fig10.describe_exploration(summary(ab, de, 0, 0), "umaze")
-    assert words in text and f"{ab:.0%}" in text
+def test_exploration_wording_follows_the_verdict(ab, de, words):
+    text = fig9_fig10.describe_exploration(summary(ab, de, 0.5, 0.5), "umaze")
+    assert words in text and f"{ab:.0%}" in text and "mean of 5 seeds" in text
 
 
-def test_figure9_names_the_rank_beside_the_reach():
+def test_figure9_names_the_rank_beside_the_reach_and_one_seed_decides_nothing():
     # reach within the margin but the representation worse: the sentence says both
     text = fig9_fig10.describe_exploration(summary(0.99, 1.0, 0.43, 1.0), "umaze")
-    assert "did not stop short" in text and "0.43" in text and "1.00" in text and "less dynamics-aware" in text
-    assert fig9_fig10.claim_checks(summary(0.99, 1.0, 0.43, 1.0), "fig9") == {"umaze": [False, True]}
-    assert fig9_fig10.claim_checks(summary(0.5, 1.0, 0.99, 1.0), "fig9") == {"umaze": [True, False]}
-    assert fig9_fig10.claim_checks(summary(0.5, 1.0, 0.5, 1.0), "fig10") == {"umaze": [True]}
+    assert "does not stop short" in text and "0.43" in text and "1.00" in text and "less dynamics-aware" in text
+    text = fig9_fig10.describe_exploration(summary(0.5, 1.0, 0.43, 1.0, seeds=1), "umaze")
+    assert text.count("inconclusive at 1 seed (one seed has no interval)") == 2
 
 
 @pytest.mark.parametrize("ab, de, words", [
-    (0.5, 0.9, "less dynamics-aware"), (0.95, 0.6, "against the paper"), (0.9, 0.92, "the same within"),
+    (0.5, 0.9, "less dynamics-aware"), (0.95, 0.6, "not less dynamics-aware"), (0.9, 0.92, "not less dynamics-aware"),
 ])
-def test_rank_wording_follows_the_numbers(ab, de, words):
+def test_rank_wording_follows_the_verdict(ab, de, words):
     assert words in fig9_fig10.describe_rank(summary(1, 1, ab, de), "umaze")
 
 

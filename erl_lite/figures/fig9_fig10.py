@@ -4,8 +4,8 @@
 prior: is phi less dynamics-aware?) compare the beta' = 0 runs of
 :func:`erl_lite.progression.ablation_specs` with the default runs, with the curves
 of Figure 3 (:func:`.fig3.plot_curves`). :func:`describe_exploration` and
-:func:`describe_rank` turn a figure's ``data["summary"]`` into the verdict
-sentences the ablation chapter prints.
+:func:`describe_rank` turn a figure's ``data["summary"]`` into the sentences the ablation chapter
+prints, from the verdicts of :mod:`erl_lite.evaluate.fig9_fig10` (difference of means over seeds).
 """
 from __future__ import annotations
 
@@ -73,57 +73,58 @@ def ablation_and_default(summary: dict, maze: str, key: str) -> tuple[float, flo
     return mean_over_seeds(summary, maze, "ablation", key), mean_over_seeds(summary, maze, "default", key)
 
 
-def three_way(ablation: float, default: float, margin: float, below: str, above: str, within: str) -> str:
-    """``below`` if the ablation's value is more than ``margin`` under the default's, ``above`` if more
-    than ``margin`` over it, else ``within``."""
-    return below if ablation < default - margin else above if ablation > default + margin else within
+def _reading(v, yes: str, no: str) -> str:
+    """The words for a verdict's class: ``yes`` (reproduces), ``no`` (does not) or inconclusive at n seeds."""
+    from ..evaluate import verdict as V
+
+    if v.status == V.REPRODUCES:
+        return yes
+    if v.status == V.FAILS:
+        return no
+    why = ("one seed has no interval" if not np.isfinite(v.low) else
+           f"about {v.seeds_needed} seeds would decide it" if v.seeds_needed else "the interval holds the margin")
+    return f"inconclusive at {v.n} seed{'s' * (v.n > 1)} ({why})"
 
 
-def describe_exploration(summary: dict, maze: str, margin: float = 0.1, rank_margin: float = 0.05) -> str:
-    """Two sentences, from the numbers, on Figure 9's two claims: did the ablation explore less than
-    ERL, and is its final representation less complete (dynamics rank)?
+def _seeds(summary: dict, maze: str, which: str) -> str:
+    n = len(summary[maze][which])
+    return f"mean of {n} seed{'s' * (n > 1)}"
 
-    Compares the reach so far (fraction of the furthest BFS distance, mean over seeds) of the
-    beta' = 0 runs with the default runs (a difference within ``margin`` counts as no effect),
-    then their final dynamics ranks (within ``rank_margin``: the same).
-    """
+
+def describe_exploration(summary: dict, maze: str) -> str:
+    """Two sentences, from the verdicts, on Figure 9's claims on one maze: does exploration stop short
+    without boredom (the main check: ERL's reach so far above beta' = 0's by more than the margin,
+    :func:`erl_lite.evaluate.fig9_fig10.maze_verdicts`), and is the representation less complete (the
+    final dynamics rank, beside it)?"""
+    from ..evaluate import fig9_fig10 as ab_check
+
+    v = ab_check.maze_verdicts(summary, maze, "fig9")
     ab, de = ablation_and_default(summary, maze, "reach_fraction")
     cov_ab, cov_de = ablation_and_default(summary, maze, "coverage")
     rk_ab, rk_de = ablation_and_default(summary, maze, "dynamics_rank")
-    n = len(summary[maze]["ablation"])
-    verdict = three_way(ab, de, margin, "exploration stopped short without boredom, as the paper reports",
-                      "it got further without boredom, against the paper",
-                      f"within {margin:.0%} of ERL: exploration did not stop short here")
-    rank = three_way(rk_ab, rk_de, rank_margin, "less dynamics-aware without boredom, as the paper's "
-                     "\"incomplete representations\"", "more dynamics-aware without boredom, against the paper",
-                     f"the same within {rank_margin}")
+    reach = _reading(v["reach_fraction"], "exploration stops short without boredom, as the paper reports",
+                     f"exploration does not stop short here (ERL is not ahead by more than "
+                     f"{ab_check.REACH_MARGIN:.0%} of the furthest distance)")
+    rank = _reading(v["dynamics_rank"], "less dynamics-aware without boredom, as the paper's "
+                    "\"incomplete representations\"",
+                    f"not less dynamics-aware by more than {ab_check.RANK_MARGIN}")
     return (f"{style.MAZE_TITLES[maze]}: beta'=0 reached {ab:.0%} of the furthest distance "
-            f"(mean of {n} seed{'s' if n > 1 else ''}; coverage {cov_ab:.0%}), ERL {de:.0%} "
-            f"(coverage {cov_de:.0%}): {verdict}. Its final representation has dynamics rank "
-            f"{rk_ab:.2f} against ERL's {rk_de:.2f}: {rank}.")
+            f"({_seeds(summary, maze, 'ablation')}; coverage {cov_ab:.0%}), ERL {de:.0%} "
+            f"({_seeds(summary, maze, 'default')}; coverage {cov_de:.0%}); ERL minus beta'=0 "
+            f"{v['reach_fraction'].describe()}: {reach}. Final dynamics rank {rk_ab:.2f} against ERL's "
+            f"{rk_de:.2f}, ERL minus beta'=0 {v['dynamics_rank'].describe()}: {rank}.")
 
 
-def claim_checks(summary: dict, figure: str, margin: float = 0.1, rank_margin: float = 0.05) -> dict:
-    """{maze: [bool]} the paper's claims, per maze, as :func:`describe_exploration` and
-    :func:`describe_rank` judge them: Figure 9, exploration stopped short and a less
-    dynamics-aware representation; Figure 10, a less dynamics-aware representation."""
-    out = {}
-    for maze in summary:
-        rk_ab, rk_de = ablation_and_default(summary, maze, "dynamics_rank")
-        checks = [rk_ab < rk_de - rank_margin]  # three_way's "below"
-        if figure == "fig9":
-            ab, de = ablation_and_default(summary, maze, "reach_fraction")
-            checks.insert(0, ab < de - margin)
-        out[maze] = checks
-    return out
+def describe_rank(summary: dict, maze: str) -> str:
+    """One sentence, from the verdict, on Figure 10's claim on one maze: ERL's final dynamics rank above
+    beta' = 0's (uniform prior) by more than the margin (:func:`erl_lite.evaluate.fig9_fig10.maze_verdicts`)."""
+    from ..evaluate import fig9_fig10 as ab_check
 
-
-def describe_rank(summary: dict, maze: str, margin: float = 0.05) -> str:
-    """One sentence, from the numbers, on the ablation's dynamics rank against ERL's (Figure 10)."""
+    v = ab_check.maze_verdicts(summary, maze, "fig10")["dynamics_rank"]
     ab, de = ablation_and_default(summary, maze, "dynamics_rank")
-    n = len(summary[maze]["ablation"])
-    verdict = three_way(ab, de, margin, "less dynamics-aware without boredom, as the paper reports",
-                      "more dynamics-aware without boredom, against the paper",
-                      f"the same within {margin}: no effect of the boredom term here")
-    return (f"{style.MAZE_TITLES[maze]}: dynamics rank {ab:.2f} with beta'=0 "
-            f"(mean of {n} seed{'s' if n > 1 else ''}) against {de:.2f} for ERL: {verdict}.")
+    words = _reading(v, "less dynamics-aware without boredom, as the paper reports",
+                     f"not less dynamics-aware by more than {ab_check.RANK_MARGIN}: no effect of the boredom "
+                     "term shown here")
+    return (f"{style.MAZE_TITLES[maze]}: dynamics rank {ab:.2f} with beta'=0 ({_seeds(summary, maze, 'ablation')}) "
+            f"against {de:.2f} for ERL ({_seeds(summary, maze, 'default')}); ERL minus beta'=0 {v.describe()}: "
+            f"{words}.")
