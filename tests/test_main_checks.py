@@ -69,7 +69,7 @@ def test_an_unknown_figure_is_a_one_line_error():
 def test_compute_gives_every_figures_check_on_the_seeds_asked_for(tmp_path, monkeypatch):
     monkeypatch.setenv("ERL_RUN_DIR", str(tmp_path))
     out = M.compute("fig3", (3, 4), "smoke")
-    assert out["status"] in V.CLASSES
+    assert out["status"] in V.CLASSES and out["status"] == M.from_per_seed("fig3", out["per_seed"])[0]
     assert set(out["checks"]) == {"umaze", "tmaze", "fourrooms"}
     assert all(c["n"] == 2 for c in out["checks"].values())
     assert all(len(v) == 2 for v in out["per_seed"].values())
@@ -112,3 +112,38 @@ def test_section_3_needs_the_uniform_prior_above_the_non_uniform_by_the_margin_f
     status, per = M.sec3(ranks)
     assert status == V.FAILS and per["umaze: eq. (4)"].status == V.REPRODUCES
     assert M.sec3({k: v[:1] for k, v in ranks.items()})[0] == V.INCONCLUSIVE  # one seed: no interval
+
+
+def test_the_seeds_of_several_study_files_pool_into_one_check():
+    # seeds 0-4 order 2 of 5 runs, seeds 5-9 all 5: neither decides; together 7 of 10 do not either,
+    # but 12 of 15 (a third file) do
+    files = [{"figures": {"fig3": {"per_seed": {"umaze": r}}}} for r in
+             ([0.95, 0.5, 0.3, 0.99, 0.2], [0.95] * 5, [0.95] * 5)]
+    alone = [M.from_per_seed("fig3", f["figures"]["fig3"]["per_seed"]) for f in files[:2]]
+    assert [a[0] for a in alone] == [V.INCONCLUSIVE, V.REPRODUCES]
+    status, checks, n = M.pooled(files[:2], "fig3")
+    assert n == 2 and checks["umaze"].successes == 7 and checks["umaze"].n == 10 and status == V.INCONCLUSIVE
+    status, checks, n = M.pooled(files, "fig3")
+    assert checks["umaze"].n == 15 and status == V.REPRODUCES
+    assert M.pooled(files, "fig9") is None
+
+
+def test_every_figure_reads_its_per_seed_numbers():
+    rng = np.random.default_rng(3)
+    five = lambda m: (m + rng.normal(0, 0.01, SEEDS)).tolist()  # noqa: E731
+    per_seed = {
+        "sec3": {"umaze: eq. (4), uniform": five(0.99), "umaze: eq. (4), nonuniform": five(0.2)},
+        "fig3": {"umaze": five(0.95)},
+        "fig4": {"umaze: erl": five(0.6), "umaze: laprep": five(0.4)},
+        "fig5": {"umaze: erl": five(0.6), "umaze: laprep": five(0.4)},
+        "fig7": {"umaze: erl-dense": five(0.9), "umaze: erl-mix": five(0.9), "umaze: sparse": five(0.1)},
+        "fig8": {"umaze: ours": five(0.9), "umaze: dco": five(0.1)},
+        "fig9": {"umaze: default": five(1.0), "umaze: ablation": five(0.5)},
+        "fig10": {"umaze: default": five(0.95), "umaze: ablation": five(0.5)},
+        "appendix_c": {"umaze": [True] * 5},
+    }
+    assert set(per_seed) == set(M.FIGURES) == set(M.MAIN_CHECKS)
+    for figure, numbers in per_seed.items():
+        assert M.from_per_seed(figure, numbers)[0] == V.REPRODUCES, figure
+    with pytest.raises(ValueError, match="unknown figure"):
+        M.from_per_seed("fig6", {})

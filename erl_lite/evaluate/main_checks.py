@@ -54,74 +54,127 @@ SEC3_METHODS = {"eq. (4)": dict(method="erl", p_rw=1.0, boredom_weight=0.0), "La
 """Sec. 3's representations learned from random walks: spec arguments (chapter 2's runs)"""
 
 
+def from_per_seed(figure: str, per_seed: Mapping[str, Sequence], other: str = "laprep",
+                  pairs=FIG7_MAIN) -> tuple[str, dict]:
+    """``figure``'s main check from its per-seed numbers, {"maze: what": [one number per seed]}:
+
+    * ``sec3``: "maze: method, prior" -> final dynamics ranks;
+    * ``fig3``: "maze" -> final dynamics ranks;
+    * ``fig4``, ``fig5``: "maze: representation" -> final returns (ours is ``erl``, against ``other``);
+    * ``fig7``: "maze: variant" -> final success rates (``pairs`` of variants);
+    * ``fig8``: "maze: ours" | "maze: dco" -> final success rates;
+    * ``fig9``, ``fig10``: "maze: default" | "maze: ablation" -> the main number (:mod:`.fig9_fig10`);
+    * ``appendix_c``: "umaze" -> whether each seed shows Appendix C's picture (:func:`appendix_c_seed`).
+
+    Returns (class, {check: Verdict}). Every chapter's check and :func:`compute` go through here, so the
+    seeds of several study files pool by joining their lists (:func:`pooled`)."""
+    from . import fig3 as f3
+    from . import fig9_fig10 as ab
+
+    if figure not in FIGURES:
+        raise ValueError(f"unknown figure {figure!r}; one of {', '.join(FIGURES)}")
+    mazes = list(dict.fromkeys(k.split(": ")[0] for k in per_seed))
+    x = {k: np.asarray(v, dtype=float) for k, v in per_seed.items()}
+    per, classes = {}, []
+    if figure == "sec3":
+        for k in per_seed:
+            maze, (method, _) = k.split(": ")[0], k.split(": ", 1)[1].rsplit(", ", 1)
+            per[f"{maze}: {method}"] = V.difference_verdict(x[f"{maze}: {method}, uniform"],
+                                                            x[f"{maze}: {method}, nonuniform"], DAMAGE_MARGIN)
+    elif figure == "fig3":
+        per = {m: V.rate_verdict([f3.seed_orders_maze(r) for r in x[m]]) for m in mazes}
+    elif figure in ("fig4", "fig5"):
+        per = {m: V.difference_verdict(x[f"{m}: erl"], x[f"{m}: {other}"]) for m in mazes}
+    elif figure == "fig7":
+        per = {f"{m}: {a} vs {b}": V.difference_verdict(x[f"{m}: {a}"], x[f"{m}: {b}"]) for m in mazes
+               for a, b in pairs}
+    elif figure == "fig8":
+        for m in mazes:
+            per[f"{m}: ours above 0.5"] = V.mean_verdict(x[f"{m}: ours"] - 0.5)
+            if f"{m}: dco" in x and x[f"{m}: dco"].size:
+                per[f"{m}: DCO below 0.5"] = V.mean_verdict(0.5 - x[f"{m}: dco"])
+            else:  # DCO not run: the claim cannot reproduce here
+                classes.append(V.INCONCLUSIVE)
+    elif figure in ("fig9", "fig10"):
+        margin = ab.MARGINS[ab.CHECKS[figure][0]]
+        per = {m: V.difference_verdict(x[f"{m}: default"], x[f"{m}: ablation"], margin) for m in mazes}
+    else:  # appendix_c
+        per = {m: V.rate_verdict(per_seed[m]) for m in mazes}
+    return V.all_of(classes + list(per.values())), per
+
+
 def sec3(ranks: Mapping[tuple, Sequence[float]]) -> tuple[str, dict]:
     """{(method, maze, prior): [per-seed final dynamics ranks]} -> (class, {"maze: method": Verdict of the
     uniform prior's mean rank minus the non-uniform prior's, against :data:`DAMAGE_MARGIN`})."""
-    per = {}
-    for method, maze in dict.fromkeys((k[0], k[1]) for k in ranks):
-        per[f"{maze}: {method}"] = V.difference_verdict(ranks[method, maze, "uniform"],
-                                                        ranks[method, maze, "nonuniform"], DAMAGE_MARGIN)
-    return V.all_of(list(per.values())), per
+    return from_per_seed("sec3", {f"{maze}: {method}, {prior}": v for (method, maze, prior), v in ranks.items()})
 
 
-def fig3(per_maze: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> tuple[str, dict]:
-    """{maze: ([n] final ranks, [n] reach fractions)} -> (class, {maze: rate of seeds that order it})."""
-    from . import fig3 as f3
+def fig3(per_maze: Mapping[str, Sequence[float]]) -> tuple[str, dict]:
+    """{maze: [n] final dynamics ranks} -> (class, {maze: the rate of seeds that order it})."""
+    return from_per_seed("fig3", per_maze)
 
-    status, per = f3.verdict(per_maze)
-    return status, {m: v["orders"] for m, v in per.items()}
+
+def per_seed_fig4_fig5(curves: dict, fraction: float = 0.1) -> dict:
+    """``curves`` of :func:`erl_lite.evaluate.protocol.get_curves` -> {"maze: representation": each seed's
+    mean return over its last ``fraction`` of batches}."""
+    from .protocol import final_returns
+
+    return {f"{e}: {r}": final_returns(c, fraction=fraction).tolist() for (e, r), c in curves.items()}
 
 
 def fig4_fig5(curves: dict, other: str = "laprep", fraction: float = 0.1) -> tuple[str, dict]:
     """``curves`` of :func:`erl_lite.evaluate.protocol.get_curves` -> (class, {maze: Verdict of ours minus
     ``other`` on each seed's mean return over its last ``fraction`` of batches})."""
-    from .protocol import final_returns
+    return from_per_seed("fig4", per_seed_fig4_fig5(curves, fraction), other=other)
 
-    mazes = list(dict.fromkeys(e for e, _ in curves))
-    per = {m: V.difference_verdict(final_returns(curves[m, "erl"], fraction=fraction),
-                                   final_returns(curves[m, other], fraction=fraction)) for m in mazes}
-    return V.all_of(list(per.values())), per
+
+def per_seed_fig7(results: dict, variants, fraction: float = 0.1) -> dict:
+    """Reward-shaping ``results`` ({maze: :func:`erl_lite.evaluate.shaping.get_shaping`'s dict, or the SAC
+    runs' of :mod:`.shaping_sac`}) -> {"maze: variant": each seed's final success rate}."""
+    from .shaping import final_values
+
+    return {f"{m}: {v}": [float(y.mean()) for y in final_values(res, v, "success", fraction)]
+            for m, res in results.items() for v in variants}
 
 
 def fig7(results: dict, fraction: float = 0.1, pairs=FIG7_MAIN) -> tuple[str, dict]:
-    """Reward-shaping ``results`` ({maze: :func:`erl_lite.evaluate.shaping.get_shaping`'s dict}) ->
-    (class, {"maze: ours vs other": Verdict of the difference of final success rates})."""
-    from .shaping import final_values
+    """Reward-shaping ``results`` -> (class, {"maze: ours vs other": Verdict of the difference of final
+    success rates}), ``pairs`` of (ours, other) variants."""
+    variants = list(dict.fromkeys(v for pair in pairs for v in pair))
+    return from_per_seed("fig7", per_seed_fig7(results, variants, fraction), pairs=pairs)
 
-    per = {}
-    for m, res in results.items():
-        for a, b in pairs:
-            means = [[float(y.mean()) for y in final_values(res, v, "success", fraction)] for v in (a, b)]
-            per[f"{m}: {a} vs {b}"] = V.difference_verdict(*means)
-    return V.all_of(list(per.values())), per
+
+def per_seed_fig8(results: dict, fraction: float = 0.1) -> dict:
+    """Figure 8's ``results`` ({maze: :func:`erl_lite.evaluate.hierarchy.get_hierarchy`'s dict, or
+    :mod:`.hierarchy_mujoco`'s, the same layout}) -> {"maze: ours" | "maze: dco": final success rates}
+    (no ``dco`` entry where DCO was not run)."""
+    from .hierarchy import agent_rows, final_values
+
+    return {f"{m}: {v}": final_values(res, v, "success", fraction).tolist() for m, res in results.items()
+            for v in ("ours", "dco") if agent_rows(res, v)}
 
 
 def fig8(results: dict, fraction: float = 0.1) -> tuple[str, dict]:
-    """Figure 8's ``results`` ({maze: :func:`erl_lite.evaluate.hierarchy.get_hierarchy`'s dict, or
-    :mod:`.hierarchy_mujoco`'s, the same layout}) -> (class, {"maze: ours above 0.5": Verdict of ours'
-    mean final success minus 0.5, "maze: DCO below 0.5": Verdict of 0.5 minus DCO's}): the claim needs
-    both in every maze, so each check reads as the claim's. A maze where DCO was not run cannot
-    reproduce the claim (at best inconclusive) and has no DCO check."""
-    from .hierarchy import agent_rows, final_values
+    """Figure 8's ``results`` -> (class, {"maze: ours above 0.5": Verdict of ours' mean final success minus
+    0.5, "maze: DCO below 0.5": Verdict of 0.5 minus DCO's}): the claim needs both in every maze, so each
+    check reads as the claim's. A maze where DCO was not run cannot reproduce the claim (at best
+    inconclusive) and has no DCO check."""
+    return from_per_seed("fig8", per_seed_fig8(results, fraction))
 
-    per, classes = {}, []
-    for m, res in results.items():
-        per[f"{m}: ours above 0.5"] = V.mean_verdict(final_values(res, "ours", "success", fraction) - 0.5)
-        if agent_rows(res, "dco"):
-            per[f"{m}: DCO below 0.5"] = V.mean_verdict(0.5 - final_values(res, "dco", "success", fraction))
-        else:
-            classes.append(V.INCONCLUSIVE)
-    return V.all_of(classes + list(per.values())), per
+
+def per_seed_fig9_fig10(summary: dict, figure: str) -> dict:
+    """A figure's ``data["summary"]`` (:func:`erl_lite.progression.ablation_summary`) -> {"maze: default" |
+    "maze: ablation": each seed's main number (reach so far for Figure 9, final rank for Figure 10)}."""
+    from . import fig9_fig10 as ab
+
+    main = ab.CHECKS[figure][0]
+    return {f"{m}: {w}": [summary[m][w][s][main] for s in sorted(summary[m][w])]
+            for m in summary for w in ("default", "ablation")}
 
 
 def fig9_fig10(summary: dict, figure: str) -> tuple[str, dict]:
-    """A figure's ``data["summary"]`` (:func:`erl_lite.figures.fig9_fig10.fig9`) -> (class, {maze: Verdict
-    of the main number, ERL minus beta' = 0})."""
-    from . import fig9_fig10 as ab
-
-    status, per = ab.verdict(summary, figure)
-    main = ab.CHECKS[figure][0]
-    return status, {m: checks[main] for m, checks in per.items()}
+    """A figure's ``data["summary"]`` -> (class, {maze: Verdict of the main number, ERL minus beta' = 0})."""
+    return from_per_seed(figure, per_seed_fig9_fig10(summary, figure))
 
 
 def appendix_c_seed(utility: dict) -> bool:
@@ -133,30 +186,34 @@ def appendix_c_seed(utility: dict) -> bool:
 
 def appendix_c(utilities: Mapping[int, dict]) -> tuple[str, dict]:
     """{seed: :func:`erl_lite.metrics.switching_utility`} -> (class, {"umaze": rate of seeds})."""
-    v = V.rate_verdict([appendix_c_seed(u) for u in utilities.values()])
-    return v.status, {"umaze": v}
+    return from_per_seed("appendix_c", {"umaze": [appendix_c_seed(u) for u in utilities.values()]})
+
+
+def pooled(files: Sequence[dict], figure: str) -> tuple[str, dict, int] | None:
+    """``figure``'s main check on the seeds of several study files together (each file's ``per_seed``
+    lists joined; seeds 0-4 and 5-9, or one set of seeds under two kernels, each run counting once):
+    (class, {check: Verdict}, number of files), or None if no file holds ``figure``."""
+    held = [f["figures"][figure]["per_seed"] for f in files if figure in f["figures"]]
+    if not held:
+        return None
+    joined = {k: [x for h in held for x in h.get(k, [])] for k in dict.fromkeys(k for h in held for k in h)}
+    status, checks = from_per_seed(figure, joined)
+    return status, checks, len(held)
 
 
 # --- the checks for any seeds, from the run store --------------------------------------------------
 def compute(figure: str, seeds: Sequence[int], budget: str | None = None, progress: bool = False) -> dict:
     """``figure``'s main check on ``seeds`` (every run trained with those seeds, or read from the run
-    store): {"status", "checks": {check: Verdict.to_dict()}, "per_seed": {check: [per-seed numbers]}}."""
+    store): {"status", "checks": {check: Verdict.to_dict()}, "per_seed": :func:`from_per_seed`'s input}."""
     from .. import config as C
 
     if figure not in FIGURES:
         raise ValueError(f"unknown figure {figure!r}; one of {', '.join(FIGURES)}")
     seeds = tuple(int(s) for s in seeds)
     budget = C.get_budget(budget)
-    status, checks, per_seed = _COMPUTE[figure](seeds, budget, progress)
+    per_seed = _COMPUTE[figure](seeds, budget, progress)
+    status, checks = from_per_seed(figure, per_seed)
     return dict(status=status, checks={k: v.to_dict() for k, v in checks.items()}, per_seed=per_seed)
-
-
-def _erl_runs(seeds, budget, progress):
-    from ..experiments import get_runs
-    from ..progression import MAZES, progression_specs, runs_by_maze
-
-    specs = progression_specs(budget, seeds=seeds)
-    return runs_by_maze(specs, get_runs(specs, progress=progress)), MAZES
 
 
 def _sec3(seeds, budget, progress):
@@ -169,76 +226,53 @@ def _sec3(seeds, budget, progress):
             for s in seeds]
     specs = [spec(SEC3_METHODS[n]["method"], m, prior=p, seed=s, budget=budget,
                   **{k: v for k, v in SEC3_METHODS[n].items() if k != "method"}) for n, m, p, s in keys]
-    runs = get_runs(specs, progress=progress)
-    ranks = {}
-    for (n, m, p, _), r in zip(keys, runs):
-        ranks.setdefault((n, m, p), []).append(float(dynamics_rank(r["embedding"], GridWorld.from_name(m))))
-    status, checks = sec3(ranks)
-    return status, checks, {f"{m}: {n}, {p}": v for (n, m, p), v in ranks.items()}
+    per_seed = {}
+    for (n, m, p, _), r in zip(keys, get_runs(specs, progress=progress)):
+        per_seed.setdefault(f"{m}: {n}, {p}", []).append(float(dynamics_rank(r["embedding"],
+                                                                             GridWorld.from_name(m))))
+    return per_seed
 
 
 def _fig3(seeds, budget, progress):
-    from ..envs.gridworld import GridWorld
-    from ..progression import final_numbers
+    from ..experiments import get_runs
+    from ..progression import progression_specs
 
-    runs, mazes = _erl_runs(seeds, budget, progress)
-    numbers = {m: [final_numbers(runs[m][s], GridWorld.from_name(m)) for s in seeds] for m in mazes}
-    status, checks = fig3({m: ([x["dynamics_rank"] for x in v], [x["reach_fraction"] for x in v])
-                           for m, v in numbers.items()})
-    return status, checks, {m: [x["dynamics_rank"] for x in v] for m, v in numbers.items()}
+    specs = progression_specs(budget, seeds=seeds)
+    per_seed = {}
+    for sp, r in zip(specs, get_runs(specs, progress=progress)):
+        per_seed.setdefault(sp["env"], []).append(float(r["metrics"]["dynamics_rank"]))
+    return per_seed
 
 
 def _fig4_fig5(agent):
     def run(seeds, budget, progress):
-        from .protocol import final_returns, get_curves
+        from .protocol import get_curves
 
-        curves = get_curves(agent, representations=("erl", "laprep"), seeds=seeds, budget=budget,
-                            progress=progress)
-        status, checks = fig4_fig5(curves)
-        per_seed = {f"{e}: {r}": final_returns(c).tolist() for (e, r), c in curves.items()}
-        return status, checks, per_seed
+        return per_seed_fig4_fig5(get_curves(agent, representations=("erl", "laprep"), seeds=seeds,
+                                             budget=budget, progress=progress))
     return run
 
 
 def _fig7(seeds, budget, progress):
     from .shaping import get_shaping
 
-    results = get_shaping(budget=budget, seeds=seeds, progress=progress)
-    status, checks = fig7(results)
-    per_seed = {f"{m}: {v}": [float(y.mean()) for y in _final(res, v)] for m, res in results.items()
-                for v in sorted({x for pair in FIG7_MAIN for x in pair})}
-    return status, checks, per_seed
-
-
-def _final(result, variant):
-    from .shaping import final_values
-
-    return final_values(result, variant, "success", 0.1)
+    variants = list(dict.fromkeys(v for pair in FIG7_MAIN for v in pair))
+    return per_seed_fig7(get_shaping(budget=budget, seeds=seeds, progress=progress), variants)
 
 
 def _fig8(seeds, budget, progress):
-    from .hierarchy import final_values, get_hierarchy
+    from .hierarchy import get_hierarchy
 
-    results = get_hierarchy(budget=budget, seeds=seeds, progress=progress)
-    status, checks = fig8(results)
-    per_seed = {f"{m}: {v}": final_values(res, v, "success").tolist() for m, res in results.items()
-                for v in ("ours", "dco")}
-    return status, checks, per_seed
+    return per_seed_fig8(get_hierarchy(budget=budget, seeds=seeds, progress=progress))
 
 
 def _fig9_fig10(figure):
     def run(seeds, budget, progress):
         from ..progression import ablation_runs, ablation_summary
 
-        summary = ablation_summary(*ablation_runs("nonuniform" if figure == "fig9" else "uniform", budget,
-                                                  seeds, seeds, progress=progress))
-        status, checks = fig9_fig10(summary, figure)
-        from . import fig9_fig10 as ab
-
-        main = ab.CHECKS[figure][0]
-        per_seed = {f"{m}: {w}": [summary[m][w][s][main] for s in sorted(summary[m][w])]
-                    for m in summary for w in ("default", "ablation")}
-        return status, checks, per_seed
+        runs = ablation_runs("nonuniform" if figure == "fig9" else "uniform", budget, seeds, seeds,
+                             progress=progress)
+        return per_seed_fig9_fig10(ablation_summary(*runs), figure)
     return run
 
 
@@ -251,9 +285,7 @@ def _appendix_c(seeds, budget, progress):
     env = GridWorld.from_name("umaze")
     c = C.erl_preset("umaze", budget).skill_length
     runs = get_runs([spec("erl", "umaze", seed=s, budget=budget) for s in seeds], progress=progress)
-    utilities = {s: switching_utility(r, env, c) for s, r in zip(seeds, runs)}
-    status, checks = appendix_c(utilities)
-    return status, checks, {"umaze": [float(u["ratio"][-1]) for u in utilities.values()]}
+    return {"umaze": [appendix_c_seed(switching_utility(r, env, c)) for r in runs]}
 
 
 _COMPUTE = {"sec3": _sec3, "fig3": _fig3, "fig4": _fig4_fig5("lfa"), "fig5": _fig4_fig5("control"), "fig7": _fig7,
