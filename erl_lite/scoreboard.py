@@ -133,8 +133,13 @@ def scoreboard_dir(budget: str | None = None) -> Path:
 
 
 def record(claim: str, status: str, measured: str, budget: str | None = None, *, seeds: str = "",
-           interval: str = "", source: str = COMPUTED):
+           interval: str = "", source: str = COMPUTED, study: str | None = None):
     """Record a chapter's verdict on ``claim`` and return it as Markdown to display.
+
+    With ``study`` (a figure of :data:`erl_lite.evaluate.main_checks.FIGURES`) and a verdict study of that
+    figure at this budget in ``results/stability`` (:func:`erl_lite.evaluate.stability.study_verdict`), the
+    row's status is the study's, over all its runs (more seeds and both CPU kernels than a build can
+    train), and the chapter's own verdict on this build's seeds follows it in the row.
 
     Args:
         claim: a key of :data:`CLAIMS`.
@@ -144,6 +149,7 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
         seeds: the seeds of the main check, in words ("0-2 per maze").
         interval: the main check's estimate and interval, in words.
         source: where the numbers come from (:data:`COMPUTED`, or the ``results/`` folder, commit and machine).
+        study: the figure whose stored verdict study decides the row, if any.
     """
     from IPython.display import Markdown
 
@@ -152,6 +158,18 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
     if status not in STATUSES:
         raise ValueError(f"unknown status {status!r}; one of: {', '.join(STATUSES)}")
     budget = get_budget(budget)
+    got = None
+    if study is not None:
+        from .evaluate.stability import study_verdict
+
+        got = study_verdict(study, budget)
+    if got is not None:
+        measured = (f"Over the stability study's runs ({got['variations']}): {got['status']}; "
+                    + "; ".join(f"{k} {v.describe()}" for k, v in got["checks"].items())
+                    + f". This build's own seeds: {status}. " + measured)
+        seeds = f"stability study ({got['variations']}); this build: {seeds}" if seeds else seeds
+        source = f"{got['source']}; this build's own seeds: {source}"
+        status = got["status"]
     scoreboard_dir(budget).mkdir(parents=True, exist_ok=True)
     write_json(scoreboard_dir(budget) / f"{claim}.json",
                dict(claim=claim, status=status, measured=measured, budget=budget, seeds=seeds, interval=interval,

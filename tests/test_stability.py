@@ -83,10 +83,12 @@ def test_both_kernels_pool_into_one_set_of_runs():
     assert stability.pooled({("umaze", "AVX2"): study[("umaze", "AVX2")]}, "umaze", 100) is None
 
 
-def verdicts_file(folder, seeds, kernels, figures):
-    """A verdicts study file: {figure: (class, {check: Verdict})}."""
-    data = dict(seeds=list(seeds), kernels=kernels, budget="book", figures={
-        f: dict(status=status, checks={k: v.to_dict() for k, v in checks.items()}, per_seed={})
+def verdicts_file(folder, seeds, kernels, figures, per_seed=None, budget="book"):
+    """A verdicts study file: {figure: (class, {check: Verdict})}, ``per_seed`` {figure: numbers}."""
+    per_seed = per_seed or {}
+    data = dict(seeds=list(seeds), kernels=kernels, budget=budget, figures={
+        f: dict(status=status, checks={k: v.to_dict() for k, v in checks.items()}, per_seed=per_seed.get(f, {}),
+                git_commit="abcdef0123", machine="x86_64, 2 cores")
         for f, (status, checks) in figures.items()})
     (folder / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{kernels.lower()}.json").write_text(json.dumps(data))
 
@@ -111,3 +113,20 @@ def test_the_verdict_study_compares_seeds_under_one_kernel_and_kernels_on_the_sa
     seeds = rows[("seeds 0-4", "AVX2"), ("seeds 5-9", "AVX2")]
     assert seeds["agree"] is False and not seeds["decided"]  # another class (and 1.0 is outside [0.23, 0.88])
     assert isinstance(study["seeds 0-4", "AVX2"]["figures"]["fig3"]["checks"]["umaze"], V.Verdict)
+
+
+def test_the_study_verdict_pools_every_file_of_the_budget(tmp_path):
+    from erl_lite.evaluate import main_checks
+
+    ranks = {(0, 5): [0.95, 0.95, 0.5, 0.95, 0.95], (5, 10): [0.95] * 5}
+    for (lo, hi), r in ranks.items():
+        for kernels in ("AVX2", "DEFAULT"):
+            status, checks = main_checks.from_per_seed("fig3", {"umaze": r})
+            verdicts_file(tmp_path, range(lo, hi), kernels, {"fig3": (status, checks)}, {"fig3": {"umaze": r}})
+    verdicts_file(tmp_path, range(10, 15), "AVX2", {"fig3": (V.FAILS, {})}, {"fig3": {"umaze": [0.1] * 5}},
+                  budget="smoke")  # another budget: not pooled
+    got = stability.study_verdict("fig3", "book", tmp_path)
+    assert got["checks"]["umaze"].n == 20 and got["checks"]["umaze"].successes == 18
+    assert got["status"] == V.REPRODUCES and "`abcdef0`" in got["source"] and "seeds 5-9 under DEFAULT" in got["variations"]
+    assert stability.study_verdict("fig9", "book", tmp_path) is None
+    assert stability.study_verdict("fig3", "book", tmp_path / "absent") is None

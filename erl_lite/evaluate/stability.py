@@ -221,3 +221,27 @@ def verdict_agreement(studies: dict) -> list[dict]:
                                 agree=_agree_checks(fa, fb),
                                 decided=V.INCONCLUSIVE not in (fa["status"], fb["status"])))
     return out
+
+
+def study_verdict(figure: str, budget: str, folder: str | Path | None = None) -> dict | None:
+    """``figure``'s main check over every run of the verdict study at ``budget`` (the seeds of every file,
+    under every kernels, joined: :func:`erl_lite.evaluate.main_checks.pooled`), or None without one:
+    {status, checks {check: Verdict}, variations (words), source (folder, commits, machine)}."""
+    from ..experiments import results_dir
+    from .main_checks import pooled
+
+    if folder is None:
+        folder = results_dir() / "stability" if results_dir() is not None else None
+    if folder is None or not Path(folder).is_dir():
+        return None
+    held = [(key, d) for key, d in sorted(load_verdicts(folder).items())
+            if d.get("budget") == budget and figure in d["figures"]]
+    if not held:
+        return None
+    status, checks, _ = pooled([d for _, d in held], figure)
+    figs = [d["figures"][figure] for _, d in held]
+    commits = ", ".join(f"`{c}`" for c in sorted({f["git_commit"][:7] for f in figs}))
+    machines = "; ".join(sorted({f["machine"] for f in figs}))
+    variations = ", ".join(f"{s} under {k} kernels" for (s, k), _ in held)
+    return dict(status=status, checks=checks, variations=variations,
+                source=f"read from `results/stability` ({variations}; commit {commits}, {machines})")
