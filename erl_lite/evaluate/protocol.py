@@ -57,11 +57,11 @@ REPRESENTATIONS = {
     "allo": dict(method="allo", prior="nonuniform", dim=2),
 }
 LABELS = {
-    "erl": r"ours (non-$\mu$, d=2)",
-    "laprep": r"Lap-rep (non-$\mu$, d=2)",
-    "laprep-d3": r"Lap-rep (non-$\mu$, d=3)",
-    "laprep-uniform": r"Lap-rep ($\mu$, d=2)",
-    "allo": r"ALLO (non-$\mu$, d=2)",
+    "erl": r"ours (non-uniform, d=2)",
+    "laprep": r"Lap-rep (non-uniform, d=2)",
+    "laprep-d3": r"Lap-rep (non-uniform, d=3)",
+    "laprep-uniform": r"Lap-rep (uniform, d=2)",
+    "allo": r"ALLO (non-uniform, d=2)",
 }
 ENVS = ("umaze", "tmaze", "fourrooms")
 CURVE_KEYS = ("episodes", "return", "success", "steps", "value_loss", "entropy", "values")
