@@ -133,13 +133,16 @@ def scoreboard_dir(budget: str | None = None) -> Path:
 
 
 def record(claim: str, status: str, measured: str, budget: str | None = None, *, seeds: str = "",
-           interval: str = "", source: str = COMPUTED, study: str | None = None):
+           interval: str = "", source: str = COMPUTED, study: str | None = None, per_seed: dict | None = None,
+           study_seeds=None):
     """Record a chapter's verdict on ``claim`` and return it as Markdown to display.
 
     With ``study`` (a figure of :data:`erl_lite.evaluate.main_checks.FIGURES`) and a verdict study of that
     figure at this budget in ``results/stability`` (:func:`erl_lite.evaluate.stability.study_verdict`), the
-    row's status is the study's, over all its runs (more seeds and both CPU kernels than a build can
-    train), and the chapter's own verdict on this build's seeds follows it in the row.
+    row's status is the check over this build's runs (``per_seed``, :func:`erl_lite.evaluate.main_checks.from_per_seed`'s
+    input, on ``study_seeds``, default :data:`erl_lite.progression.SEEDS`) and the study's other runs
+    together (more seeds and both CPU kernels than a build can train), and the chapter's own verdict on
+    this build's seeds follows it in the row.
 
     Args:
         claim: a key of :data:`CLAIMS`.
@@ -150,6 +153,7 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
         interval: the main check's estimate and interval, in words.
         source: where the numbers come from (:data:`COMPUTED`, or the ``results/`` folder, commit and machine).
         study: the figure whose stored verdict study decides the row, if any.
+        per_seed: this build's per-seed numbers of that figure's main check.
     """
     from IPython.display import Markdown
 
@@ -162,9 +166,14 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
     if study is not None:
         from .evaluate.stability import study_verdict
 
-        got = study_verdict(study, budget)
+        from .progression import SEEDS
+        from .runs import kernels
+
+        build = None if per_seed is None else dict(per_seed=per_seed, kernels=kernels(),
+                                                   seeds=tuple(SEEDS if study_seeds is None else study_seeds))
+        got = study_verdict(study, budget, build=build)
     if got is not None:
-        measured = (f"Over the stability study's runs ({got['variations']}): {got['status']}; "
+        measured = (f"Over {got['variations']}: {got['status']}; "
                     + "; ".join(f"{k} {v.describe()}" for k, v in got["checks"].items())
                     + f". This build's own seeds: {status}. " + measured)
         seeds = f"stability study ({got['variations']}); this build: {seeds}" if seeds else seeds

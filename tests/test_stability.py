@@ -130,3 +130,18 @@ def test_the_study_verdict_pools_every_file_of_the_budget(tmp_path):
     assert got["status"] == V.REPRODUCES and "`abcdef0`" in got["source"] and "seeds 5-9 under DEFAULT" in got["variations"]
     assert stability.study_verdict("fig9", "book", tmp_path) is None
     assert stability.study_verdict("fig3", "book", tmp_path / "absent") is None
+
+
+def test_the_builds_runs_join_the_study_and_its_own_seeds_are_not_counted_twice(tmp_path):
+    from erl_lite.evaluate import main_checks
+
+    for (lo, hi), kernels in (((0, 5), "AVX2"), ((5, 10), "AVX2"), ((0, 5), "DEFAULT")):
+        r = [0.95] * 5
+        status, checks = main_checks.from_per_seed("fig3", {"umaze": r})
+        verdicts_file(tmp_path, range(lo, hi), kernels, {"fig3": (status, checks)}, {"fig3": {"umaze": r}})
+    build = dict(per_seed={"umaze": [0.5, 0.5, 0.95, 0.95, 0.95]}, seeds=(0, 1, 2, 3, 4), kernels="AVX2")
+    got = stability.study_verdict("fig3", "book", tmp_path, build=build)
+    v = got["checks"]["umaze"]
+    assert v.n == 15 and v.successes == 13  # the build's 5 and the two other files' 10, not seeds 0-4 AVX2 again
+    assert got["variations"].startswith("this build's seeds 0-4 under AVX2 kernels, ")
+    assert "seeds 0-4 under AVX2" not in got["source"]

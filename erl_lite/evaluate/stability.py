@@ -223,10 +223,14 @@ def verdict_agreement(studies: dict) -> list[dict]:
     return out
 
 
-def study_verdict(figure: str, budget: str, folder: str | Path | None = None) -> dict | None:
-    """``figure``'s main check over every run of the verdict study at ``budget`` (the seeds of every file,
-    under every kernels, joined: :func:`erl_lite.evaluate.main_checks.pooled`), or None without one:
-    {status, checks {check: Verdict}, variations (words), source (folder, commits, machine)}."""
+def study_verdict(figure: str, budget: str, folder: str | Path | None = None, build: dict | None = None) -> dict | None:
+    """``figure``'s main check over the runs of the verdict study at ``budget`` (the seeds of every file,
+    under every kernels, joined: :func:`erl_lite.evaluate.main_checks.pooled`), or None without one.
+
+    ``build`` ({"per_seed": the chapter's per-seed numbers, "seeds": its seeds, "kernels": its
+    :func:`erl_lite.runs.kernels`}) joins this build's own runs, and leaves out the study files that hold
+    one of its seeds under the same kernels (the same runs, which would count twice).
+    Returns {status, checks {check: Verdict}, variations (words), source (folder, commits, machine)}."""
     from ..experiments import results_dir
     from .main_checks import pooled
 
@@ -236,12 +240,28 @@ def study_verdict(figure: str, budget: str, folder: str | Path | None = None) ->
         return None
     held = [(key, d) for key, d in sorted(load_verdicts(folder).items())
             if d.get("budget") == budget and figure in d["figures"]]
+    if build is not None:
+        held = [(key, d) for key, d in held
+                if d["kernels"] != build["kernels"] or not set(d["seeds"]) & set(build["seeds"])]
     if not held:
         return None
-    status, checks, _ = pooled([d for _, d in held], figure)
+    files = [d for _, d in held]
+    if build is not None:
+        files.append({"figures": {figure: {"per_seed": build["per_seed"]}}})
+    status, checks, _ = pooled(files, figure)
     figs = [d["figures"][figure] for _, d in held]
     commits = ", ".join(f"`{c}`" for c in sorted({f["git_commit"][:7] for f in figs}))
     machines = "; ".join(sorted({f["machine"] for f in figs}))
     variations = ", ".join(f"{s} under {k} kernels" for (s, k), _ in held)
+    if build is not None:
+        variations = f"this build's seeds {_span(build['seeds'])} under {build['kernels']} kernels, " + variations
     return dict(status=status, checks=checks, variations=variations,
-                source=f"read from `results/stability` ({variations}; commit {commits}, {machines})")
+                source=f"read from `results/stability` ({', '.join(f'{s} under {k}' for (s, k), _ in held)}; "
+                       f"commit {commits}, {machines})")
+
+
+def _span(seeds) -> str:
+    seeds = sorted(seeds)
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
