@@ -12,6 +12,7 @@ estimate inside the other's interval?
 """
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -34,10 +35,16 @@ def load(folder: str | Path) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _furthest(maze: str) -> int:
+    """The maze's furthest BFS distance from s0 (one BFS per maze, not one per budget of a rate curve)."""
+    env = GridWorld.from_name(maze)
+    return int(env.distances(env.start).max())
+
+
 def outcomes(data: dict, budget: int) -> dict:
     """{seed: (dynamics rank at ``budget``, reach so far at ``budget`` as a fraction of the furthest)}."""
-    env = GridWorld.from_name(data["maze"])
-    furthest = env.distances(env.start).max()
+    furthest = _furthest(data["maze"])
     out = {}
     for seed, h in data["histories"].items():
         updates = np.asarray(h["update"])
