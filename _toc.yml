@@ -12,6 +12,7 @@ chapters:
   - file: book/08_evaluation
   - file: book/09_continuous
   - file: book/10_reward_shaping
+  - file: book/10_reward_shaping_continuous
   - file: book/11_skills_vs_options
   - file: book/appendix_stability
   - file: book/scoreboard

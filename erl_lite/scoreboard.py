@@ -75,11 +75,11 @@ CLAIMS: dict[str, Claim] = {
                   "Reward shaping"),
     "fig7_pointmaze": Claim("Figure 7 (PointMaze)", "with a soft actor-critic in a continuous U, a reward from "
                             "distances in our representation guides the agent to the goal, where sparse, L2 and "
-                            "Lap-rep rewards fail (the paper's panel is AntMaze)", "10_reward_shaping",
-                            "Reward shaping", own=True),
+                            "Lap-rep rewards fail (the paper's panel is AntMaze)", "10_reward_shaping_continuous",
+                            "Reward shaping in continuous control", own=True),
     "fig7_antmaze": Claim("Figure 7 (AntMaze)", "the paper's own panel: SAC with a reward from distances in our "
                           "representation reaches the goal behind the wall, where sparse, L2 and Lap-rep rewards "
-                          "fail", "10_reward_shaping", "Reward shaping"),
+                          "fail", "10_reward_shaping_continuous", "Reward shaping in continuous control"),
     "fig8": Claim("Figure 8 (gridworlds)", "our skills reach the goal under a sparse reward, Deep Covering "
                   "Options do not", "11_skills_vs_options", "Skills against Deep Covering Options"),
     "fig8_pointmaze": Claim("Figure 8 (PointMaze)", "in a continuous U, a high-level policy over our frozen skills "
