@@ -4,6 +4,11 @@
     ATEN_CPU_CAPABILITY=default python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000
     python benchmarks/verdict_stability.py --verdicts all --seeds 5-9 [--figures fig4,fig5]
 
+``--fig3-from-histories``: Figure 3's entry of the verdicts files for seeds 0-4 and 5-9 under every
+kernels of the ``<maze>-<kernels>.json`` history files, read at each maze's book budget instead of
+trained again (the rank of a run at update u is the rank of a u-update run, bit for bit); an entry
+already computed is kept.
+
 ``--verdicts``: every gridworld claim's main check (:mod:`erl_lite.evaluate.main_checks`, the function
 the chapters call) computed with ``--seeds`` at the book budget, each figure's runs from the run store
 (trained if missing: point ``ERL_RUN_DIR`` at a store of their own), stored figure by figure in
@@ -58,6 +63,40 @@ def provenance(argv) -> dict:
                 machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
 
 
+def fig3_from_histories(args, argv) -> int:
+    """Figure 3's entry of each verdicts file (seeds 0-4 and 5-9, every kernels) from the history files."""
+    from erl_lite.evaluate import stability
+    from erl_lite.evaluate.main_checks import from_per_seed
+
+    study = stability.load(args.out)
+    kernels = sorted({k for _, k in study})
+    for k in kernels:
+        for seeds in ((0, 1, 2, 3, 4), (5, 6, 7, 8, 9)):
+            files = {m: study[m, k] for m in ("umaze", "tmaze", "fourrooms") if (m, k) in study}
+            if len(files) < 3 or not all(str(s) in d["histories"] for d in files.values() for s in seeds):
+                continue
+            per_seed = {m: [stability.outcomes(d, C.BUDGET_UPDATES_BY_MAZE["book"][m])[s][0] for s in seeds]
+                        for m, d in files.items()}
+            status, checks = from_per_seed("fig3", per_seed)
+            path = Path(args.out) / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{k.lower()}.json"
+            data = json.loads(path.read_text()) if path.is_file() else dict(
+                seeds=list(seeds), kernels=k, aten_cpu_capability=next(iter(files.values()))["aten_cpu_capability"],
+                budget="book", figures={})
+            if "fig3" in data["figures"]:
+                print(f"{path}: fig3 kept")
+                continue
+            src = sorted(files.values(), key=lambda d: d["started_utc"])[-1]
+            data["figures"]["fig3"] = dict(
+                status=status, checks={c: v.to_dict() for c, v in checks.items()}, per_seed=per_seed,
+                read_from=[f"results/stability/{m}-{k.lower()}.json" for m in files],
+                **provenance(argv), started_utc=src["started_utc"],
+                wall_s=round(sum(d["wall_s"] * len(seeds) / len(d["seeds"]) for d in files.values()), 1))
+            data["figures"]["fig3"].update(git_commit=src["git_commit"], machine=src["machine"])
+            write_json(path, data)
+            print(f"{path}: fig3 {status} (from the history files)")
+    return 0
+
+
 def verdicts(args, argv) -> int:
     """The ``--verdicts`` study: each figure's main check on ``--seeds``, stored as it finishes."""
     from erl_lite.evaluate.main_checks import compute
@@ -97,7 +136,11 @@ def main(argv=None) -> int:
     parser.add_argument("--report", action="store_true", help="print the study's verdicts from --out and stop")
     parser.add_argument("--verdicts", metavar="FIGURES",
                         help="'all' or a comma list of " + ", ".join(FIGURES) + ": their main checks on --seeds")
+    parser.add_argument("--fig3-from-histories", action="store_true",
+                        help="write Figure 3's verdicts entries from the history files in --out and stop")
     args = parser.parse_args(argv)
+    if args.fig3_from_histories:
+        return fig3_from_histories(args, argv)
     if args.verdicts:
         return verdicts(args, argv)
     if args.report:
