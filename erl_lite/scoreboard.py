@@ -174,7 +174,7 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
         got = study_verdict(study, budget, build=build)
     if got is not None:
         measured = (f"Over {got['variations']}: {got['status']}; "
-                    + "; ".join(f"{k} {v.describe()}" for k, v in got["checks"].items())
+                    + "; ".join(f"{_check_name(k)} {v.describe()}" for k, v in got["checks"].items())
                     + f". This build's own seeds: {status}. " + measured)
         seeds = f"stability study ({got['variations']}); this build: {seeds}" if seeds else seeds
         source = f"{got['source']}; this build's own seeds: {source}"
@@ -185,6 +185,14 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
                     source=source,
                     chapter=CLAIMS[claim].chapter, recorded_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
     return Markdown(f"**Scoreboard, {CLAIMS[claim].label}: {status}.** {measured}")
+
+
+def _check_name(key: str) -> str:
+    """A main check's key ("fourrooms: erl-dense vs sparse") with the maze's title ("4-rooms: ...")."""
+    from .figures.style import MAZE_TITLES
+
+    maze, _, rest = key.partition(":")
+    return MAZE_TITLES.get(maze, maze) + (":" + rest if rest else "")
 
 
 def load_records(budget: str | None = None) -> dict[str, dict]:
