@@ -106,7 +106,7 @@ def test_a_stored_study_decides_the_row_and_the_build_follows_it(store, monkeypa
         source="read from `results/stability` (commit `abcdef0`)") if figure == "fig3" else None)
     shown = scoreboard.record("fig3", "inconclusive", "4 of 5", budget="book", seeds="5", study="fig3")
     assert "Figure 3: reproduces" in shown.data and "This build's own seeds: inconclusive. 4 of 5" in shown.data
-    assert "Over seeds 0-9 under AVX2 kernels: reproduces; umaze 18 of 20 seeds" in shown.data
+    assert "Over seeds 0-9 under AVX2 kernels: reproduces; U-maze 18 of 20 seeds" in shown.data
     row = next(r for r in scoreboard.table("book").splitlines() if r.startswith("| Figure 3 |"))
     assert "**yes**" in row and "`abcdef0`" in row and scoreboard.COMPUTED in row
     shown = scoreboard.record("fig9", "inconclusive", "one seed", budget="book", study="fig9")  # no study file
