@@ -162,15 +162,14 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
     if status not in STATUSES:
         raise ValueError(f"unknown status {status!r}; one of: {', '.join(STATUSES)}")
     budget = get_budget(budget)
-    got = None
+    got, build = None, None
     if study is not None:
         from .evaluate.stability import study_verdict
-
         from .progression import SEEDS
         from .runs import kernels
 
-        build = None if per_seed is None else dict(per_seed=per_seed, kernels=kernels(),
-                                                   seeds=tuple(SEEDS if study_seeds is None else study_seeds))
+        build = None if per_seed is None else dict(
+            per_seed=per_seed, kernels=kernels(), seeds=[int(x) for x in (SEEDS if study_seeds is None else study_seeds)])
         got = study_verdict(study, budget, build=build)
     if got is not None:
         measured = (f"Over {got['variations']}: {got['status']}; "
@@ -182,7 +181,7 @@ def record(claim: str, status: str, measured: str, budget: str | None = None, *,
     scoreboard_dir(budget).mkdir(parents=True, exist_ok=True)
     write_json(scoreboard_dir(budget) / f"{claim}.json",
                dict(claim=claim, status=status, measured=measured, budget=budget, seeds=seeds, interval=interval,
-                    source=source,
+                    source=source, study=study, build=build,
                     chapter=CLAIMS[claim].chapter, recorded_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
     return Markdown(f"**Scoreboard, {CLAIMS[claim].label}: {status}.** {measured}")
 

@@ -109,9 +109,10 @@ def test_the_verdict_study_compares_seeds_under_one_kernel_and_kernels_on_the_sa
     assert set(rows) == {(("seeds 0-4", "AVX2"), ("seeds 0-4", "DEFAULT")),
                          (("seeds 0-4", "AVX2"), ("seeds 5-9", "AVX2"))}  # pairs that both hold fig3
     kernels = rows[("seeds 0-4", "AVX2"), ("seeds 0-4", "DEFAULT")]
-    assert kernels["agree"] and kernels["decided"]
+    assert kernels["agree"] and kernels["same_class"] and kernels["inside"] and kernels["decided"]
     seeds = rows[("seeds 0-4", "AVX2"), ("seeds 5-9", "AVX2")]
-    assert seeds["agree"] is False and not seeds["decided"]  # another class (and 1.0 is outside [0.23, 0.88])
+    assert seeds["agree"] is False and not seeds["same_class"] and not seeds["decided"]
+    assert seeds["inside"] is False  # and 1.0 lies outside 3 of 5's [0.23, 0.88]
     assert isinstance(study["seeds 0-4", "AVX2"]["figures"]["fig3"]["checks"]["umaze"], V.Verdict)
 
 

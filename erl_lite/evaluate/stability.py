@@ -194,14 +194,14 @@ def _verdict(d: dict) -> V.Verdict:
     return V.Verdict(**{f.name: d[f.name] for f in fields(V.Verdict)})
 
 
-def _agree_checks(a: dict, b: dict) -> bool | None:
-    """Same class for the figure and, check by check, each estimate inside the other's interval; None
-    when a check has no interval (one seed)."""
+def _inside(a: dict, b: dict) -> bool | None:
+    """Check by check, each estimate inside the other's interval; None when a check has no interval (one
+    seed)."""
     if any(not np.isfinite(v.low) for fig in (a, b) for v in fig["checks"].values()):
         return None
-    return a["status"] == b["status"] and all(
-        a["checks"][k].low <= b["checks"][k].estimate <= a["checks"][k].high
-        and b["checks"][k].low <= a["checks"][k].estimate <= b["checks"][k].high for k in a["checks"])
+    return all(a["checks"][k].low <= b["checks"][k].estimate <= a["checks"][k].high
+               and b["checks"][k].low <= a["checks"][k].estimate <= b["checks"][k].high
+               for k in a["checks"] if k in b["checks"])
 
 
 def verdict_pairs(studies: dict) -> list[tuple]:
@@ -213,19 +213,20 @@ def verdict_pairs(studies: dict) -> list[tuple]:
 
 def verdict_agreement(studies: dict) -> list[dict]:
     """Per figure and pair of variations (:func:`verdict_pairs`) that both hold it: {figure, a, b,
-    classes (a's, b's), agree (same class and each estimate inside the other's interval, or None),
-    decided (both classes decided: an agreement of two inconclusive verdicts decides nothing)}."""
-    out = []
+    classes (a's, b's), same_class, inside (each check's estimate inside the other's interval, None without
+    an interval), agree (both), decided (both classes decided: an agreement of two inconclusive verdicts
+    decides nothing)}."""
     from .main_checks import FIGURES
 
+    out = []
     held = {f for d in studies.values() for f in d["figures"]}
-    figures = [f for f in FIGURES if f in held]
-    for fig in figures:
+    for fig in [f for f in FIGURES if f in held]:
         for a, b in verdict_pairs(studies):
             fa, fb = studies[a]["figures"].get(fig), studies[b]["figures"].get(fig)
             if fa is not None and fb is not None:
-                out.append(dict(figure=fig, a=a, b=b, classes=(fa["status"], fb["status"]),
-                                agree=_agree_checks(fa, fb),
+                same, inside = fa["status"] == fb["status"], _inside(fa, fb)
+                out.append(dict(figure=fig, a=a, b=b, classes=(fa["status"], fb["status"]), same_class=same,
+                                inside=inside, agree=None if inside is None else same and inside,
                                 decided=V.INCONCLUSIVE not in (fa["status"], fb["status"])))
     return out
 
@@ -272,3 +273,32 @@ def _span(seeds) -> str:
     if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[-1] + 1)):
         return f"{seeds[0]}-{seeds[-1]}"
     return ", ".join(map(str, seeds))
+
+
+def with_this_build(studies: dict, budget: str) -> dict:
+    """``studies`` (:func:`load_verdicts`) with this build's own runs as one more variation, read from the
+    scoreboard's records at ``budget`` (each chapter's per-seed numbers of its main check): keyed
+    ``(seeds, kernels)`` like a study file and flagged ``this_build``, in place of a study file of the same
+    seeds and kernels (the same runs). Unchanged when no record holds per-seed numbers, or when the study
+    files were made at another budget (a smoke build's seconds of training beside the book's runs)."""
+    from ..scoreboard import load_records
+    from .main_checks import from_per_seed
+
+    if any(d.get("budget") != budget for d in studies.values()):
+        return studies
+    figures, seeds, kernels = {}, set(), None
+    for rec in load_records(budget).values():
+        build = rec.get("build")
+        if not rec.get("study") or not build:
+            continue
+        status, checks = from_per_seed(rec["study"], build["per_seed"])
+        figures[rec["study"]] = dict(status=status, checks=checks, per_seed=build["per_seed"],
+                                     git_commit="this build", machine="this machine", wall_s=0.0)
+        seeds |= set(build["seeds"])
+        kernels = build["kernels"]
+    if not figures:
+        return studies
+    key = (f"seeds {_span(seeds)}", kernels)
+    out = {k: v for k, v in studies.items() if k != key}
+    out[key] = dict(seeds=sorted(seeds), kernels=kernels, budget=budget, figures=figures, this_build=True)
+    return out
