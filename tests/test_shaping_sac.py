@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from erl_lite.__main__ import main
+from erl_lite.config import replace
 from erl_lite.evaluate import shaping, shaping_sac as S
 from erl_lite.networks import DenseMLP
 from erl_lite.runs import RunStore
@@ -252,3 +253,21 @@ def test_reward_promise_in_the_antmaze_from_the_corridor_distance_and_from_the_p
     start, stop = xy[l2["path"][0]], xy[l2["path"][-1]]
     assert stop[0] == start[0] and stop[1] < start[1] and l2["stop_m"] > 0.9 * corridor.length
     assert l2["rho"] < 0.9
+
+
+def test_a_stopped_run_resumes_from_its_checkpoint_and_matches_the_uninterrupted_run_up_to_it(tmp_path):
+    cfg = S.SACConfig(variant="l2", reward_scale=0.5, **dict(TINY, total_steps=200))
+    whole = S.train_agent(cfg, S.PositionPhi())
+    folder = tmp_path / "ckpt"
+    first = S.train_agent(cfg, S.PositionPhi(), checkpoint=folder, checkpoint_every=40, stop_after=120)
+    assert first["stopped_at"] == 120 and all((folder / f).is_file() for f in S.CHECKPOINT_FILES)
+    assert first["episodes"]["steps"] == [40, 80, 120]
+    with pytest.raises(ValueError, match="another run"):
+        S.train_agent(replace(cfg, seed=1), S.PositionPhi(), checkpoint=folder)
+    rest = S.train_agent(cfg, S.PositionPhi(), checkpoint=folder, progress=True)
+    assert rest["resumed"] == [120] and "stopped_at" not in rest and not folder.exists()
+    assert rest["episodes"]["steps"] == [40, 80, 120, 160, 200]
+    for key in ("return", "progress", "end_x"):  # up to the checkpoint: the uninterrupted run, bit for bit
+        assert rest["episodes"][key][:3] == whole["episodes"][key][:3], key
+    with pytest.raises(ValueError, match="checkpoint folder"):
+        S.train_agent(cfg, S.PositionPhi(), stop_after=40)

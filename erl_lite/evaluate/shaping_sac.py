@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -562,12 +563,14 @@ def make_env(cfg: SACConfig, phi=None):
     return TimeLimit(env, cfg.episode_length)
 
 
-def episode_logger(gamma: float, maze: str = "pointmaze", report_every: int = 0, name: str = ""):
+def episode_logger(gamma: float, maze: str = "pointmaze", report_every: int = 0, name: str = "",
+                   episodes: dict | None = None):
     """An SB3 callback that records every finished episode: the step count at its end, success, the
     goal task's discounted return gamma^(t-1) (0 without success), the return of the agent's own
     reward, its length, how far along the corridor it got (m, the best of the episode), where it
     ended (end_x, end_y in m) and how often the ant fell and was put back at s0 (``falls``).
-    ``report_every`` > 0: a line on stderr every that many episodes (steps, the last ones' success and progress)."""
+    ``report_every`` > 0: a line on stderr every that many episodes (steps, the last ones' success and progress).
+    ``episodes``: the episodes of the run so far (a resumed run goes on from them)."""
     import sys
 
     from stable_baselines3.common.callbacks import BaseCallback
@@ -577,7 +580,8 @@ def episode_logger(gamma: float, maze: str = "pointmaze", report_every: int = 0,
     class EpisodeLogger(BaseCallback):
         def _on_training_start(self) -> None:
             n = self.training_env.num_envs
-            self.episodes = {k: [] for k in EPISODE_KEYS + EXTRA_KEYS}
+            self.episodes = ({k: list(v) for k, v in episodes.items()} if episodes is not None
+                             else {k: [] for k in EPISODE_KEYS + EXTRA_KEYS})
             self.ret, self.length, self.best = np.zeros(n), np.zeros(n, dtype=int), np.zeros(n)
             self.falls = np.zeros(n, dtype=int)
 
@@ -621,28 +625,116 @@ def make_sac(cfg: SACConfig, env):
                policy_kwargs=dict(net_arch=[cfg.hidden, cfg.hidden]), seed=cfg.seed, device="cpu")
 
 
-def train_agent(cfg: SACConfig, phi=None, progress: bool = False) -> dict:
+CHECKPOINT_FILES = ("model.zip", "buffer.pkl", "state.json")
+"""a checkpoint of one SAC run: SB3's model (networks and optimisers), its replay buffer, and the state
+of the run (config, steps done, episodes so far, wall time, the steps it resumed at)"""
+
+
+def checkpoint_saver(folder: Path, cfg: SACConfig, every: int, log, wall_before: float, resumed: list,
+                     stop_after: int | None = None):
+    """An SB3 callback that saves the run into ``folder`` every ``every`` steps (each file written beside
+    and renamed into place, so a kill never leaves a half-written checkpoint) and, with ``stop_after``,
+    stops the run once that many steps are done (leaving its checkpoint)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CheckpointSaver(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.t0 = time.perf_counter()
+            self.next_save = (self.num_timesteps // every + 1) * every
+
+        def save(self) -> None:
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / "model.tmp.zip")
+            self.model.save_replay_buffer(folder / "buffer.tmp.pkl")
+            write_json(folder / "state.tmp.json", dict(
+                config=C.to_dict(cfg), num_timesteps=int(self.num_timesteps), episodes=log.episodes,
+                wall_s=wall_before + time.perf_counter() - self.t0, resumed=resumed))
+            for name in CHECKPOINT_FILES:
+                stem, suffix = name.split(".")
+                (folder / f"{stem}.tmp.{suffix}").replace(folder / name)
+
+        def _on_step(self) -> bool:
+            stop = stop_after is not None and self.num_timesteps >= stop_after
+            if stop or self.num_timesteps >= self.next_save:
+                self.save()
+                self.next_save = (self.num_timesteps // every + 1) * every
+            return not stop
+
+    return CheckpointSaver()
+
+
+def train_agent(cfg: SACConfig, phi=None, progress: bool = False, checkpoint: Path | None = None,
+                checkpoint_every: int = 100_000, stop_after: int | None = None) -> dict:
     """Train SB3's SAC on ``cfg``'s reward; every finished episode and the wall time (``progress``: a line
     on stderr every 50 episodes).
 
+    Args:
+        checkpoint: a folder where the run saves itself every ``checkpoint_every`` steps
+            (:data:`CHECKPOINT_FILES`, :func:`checkpoint_saver`) and from which it goes on when it holds a
+            run of ``cfg``: a run stopped by the end of a session resumes from its last checkpoint. The
+            folder is removed when the run is done. A resumed run is, up to its checkpoint, bit for bit the
+            uninterrupted run; after it, not: the episodes in flight restart from s0 and the random streams
+            start afresh (``resumed`` lists the steps it resumed at).
+        stop_after: stop once this many steps are done, leaving the checkpoint (None: train to the end).
     Returns:
         dict: ``episodes`` ({key: list} for the keys of :data:`EPISODE_KEYS`), ``wall_s``,
-        ``steps_per_s``, ``versions`` (of stable-baselines3 and torch).
+        ``steps_per_s``, ``versions`` (of stable-baselines3 and torch), ``resumed`` (steps), and
+        ``stopped_at`` (steps) when ``stop_after`` stopped it.
     """
+    import shutil
+
     import stable_baselines3
     import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.env_util import make_vec_env
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     venv = make_vec_env(lambda: make_env(cfg, phi), n_envs=cfg.n_envs, seed=cfg.seed)
-    model = make_sac(cfg, venv)
-    log = episode_logger(cfg.gamma, cfg.maze, report_every=50 if progress else 0, name=cfg.name)
-    model.learn(cfg.total_steps, callback=log, progress_bar=False)
+    state = None
+    if checkpoint is not None and all((Path(checkpoint) / f).is_file() for f in CHECKPOINT_FILES):
+        state = json.loads((Path(checkpoint) / "state.json").read_text())
+        if not C.same_run(state["config"], cfg):
+            raise ValueError(f"{checkpoint} holds a checkpoint of another run; remove it to start this one")
+    if state is None:
+        model, episodes, wall_before, resumed, done = make_sac(cfg, venv), None, 0.0, [], 0
+    else:
+        model = SAC.load(Path(checkpoint) / "model.zip", env=venv, device="cpu")
+        model.load_replay_buffer(Path(checkpoint) / "buffer.pkl")
+        episodes, wall_before, done = state["episodes"], state["wall_s"], state["num_timesteps"]
+        resumed = state["resumed"] + [done]
+        if progress:
+            print(f"{cfg.name}: resuming at {done} steps from {checkpoint}", file=sys.stderr, flush=True)
+    log = episode_logger(cfg.gamma, cfg.maze, report_every=50 if progress else 0, name=cfg.name,
+                         episodes=episodes)
+    callbacks = [log]
+    if checkpoint is not None or stop_after is not None:
+        if checkpoint is None:
+            raise ValueError("stop_after needs a checkpoint folder to stop into")
+        callbacks.append(checkpoint_saver(Path(checkpoint), cfg, checkpoint_every, log, wall_before, resumed,
+                                          stop_after))
+    model.learn(cfg.total_steps - done, callback=CallbackList(callbacks), progress_bar=False,
+                reset_num_timesteps=state is None)
     venv.close()
-    wall = time.perf_counter() - t0
-    return dict(episodes=log.episodes, wall_s=wall, steps_per_s=cfg.total_steps / wall,
-                versions={"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__})
+    wall = wall_before + time.perf_counter() - t0
+    out = dict(episodes=log.episodes, wall_s=wall, steps_per_s=(model.num_timesteps - done) / (wall - wall_before),
+               versions={"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
+               resumed=resumed)
+    if model.num_timesteps < cfg.total_steps:
+        out["stopped_at"] = int(model.num_timesteps)
+    elif checkpoint is not None:
+        shutil.rmtree(checkpoint, ignore_errors=True)
+    return out
+
+
+def checkpoint_dir(cfg: SACConfig) -> Path:
+    """Where a command-line run of ``cfg`` keeps its checkpoint while it trains (:func:`train_agent`): under
+    the run store's root, outside the repository (a 10^6-step replay buffer is hundreds of MB), so a run
+    stopped by the end of a session goes on from there in the next one on the same machine."""
+    from ..runs import config_hash, default_root
+
+    return default_root() / "sac-checkpoints" / f"{cfg.maze}-{cfg.name}-{config_hash(cfg)}"
 
 
 def run_file(root: Path, cfg: SACConfig) -> Path:
@@ -661,8 +753,8 @@ def get_agent(cfg: SACConfig, phi=None, store: RunStore | None = None, out: Path
         from ..__main__ import machine
 
         started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-        data = dict(train_agent(cfg, phi, progress=True), config=C.to_dict(cfg), started_utc=started,
-                    machine=machine())
+        data = dict(train_agent(cfg, phi, progress=True, checkpoint=checkpoint_dir(cfg)), config=C.to_dict(cfg),
+                    started_utc=started, machine=machine())
         run_file(out, cfg).parent.mkdir(parents=True, exist_ok=True)
         write_json(run_file(out, cfg), data)
         return data
@@ -814,8 +906,9 @@ def get_sac_shaping(budget: str | None = None, maze: str = "pointmaze", processe
 # --- the CLI: `python -m erl_lite shaping --env pointmaze --budget book --out results/pointmaze/shaping` --
 def run_cli(budget: str | None, out: str | Path, processes: int | None, search_only: bool, command: str,
             maze: str = "pointmaze", **overrides) -> dict:
-    """Train every missing run of the budget into ``out`` (resumable: finished runs are kept), appending a
-    segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status, the runs
+    """Train every missing run of the budget into ``out`` (resumable: finished runs are kept, and a run
+    stopped mid-way goes on from its last checkpoint on the same machine, :func:`checkpoint_dir`), appending
+    a segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status, the runs
     it trained."""
     from datetime import datetime, timezone
 
@@ -838,7 +931,8 @@ def run_cli(budget: str | None, out: str | Path, processes: int | None, search_o
         segment.update(status=status, wall_s=time.perf_counter() - t0, trained=made)
         write_json(prov_path, dict(segments=[*segments, segment], continue_with=command,
                                    note="run continue_with from the repository root to train what is missing "
-                                        "(finished runs are kept)"))
+                                        "(finished runs are kept; a run stopped mid-way resumes from its "
+                                        "checkpoint where this machine kept it, else it starts again)"))
 
     write("running")
     try:
