@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import erl_lite as erl
-from erl_lite.__main__ import git_commit, machine
+from erl_lite.provenance import git_commit, machine
 from erl_lite.allo import AlloObjective
 from erl_lite.laprep import fit_together
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import erl_lite as erl
-from erl_lite.__main__ import machine
+from erl_lite.provenance import machine
 from erl_lite.data_laplacian import CONVERGENCE_TOL, CONVERGENCE_WINDOW, BufferObjective, converged_at
 from erl_lite.laprep import train
 from erl_lite.metrics import dynamics_rank

@@ -10,7 +10,7 @@ The public API, re-exported flat, is what a chapter needs::
     runs = erl.get_runs([erl.spec("erl", "umaze", seed=s) for s in range(3)])  # cached runs
     erl.figures.make("fig6", "book", "figs")            # a paper figure, PNG + JSON
 """
-__version__ = "0.1.0"
+from .version import __version__  # noqa: F401
 
 from .threads import limit_blas
 

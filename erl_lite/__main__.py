@@ -5,6 +5,7 @@ import argparse
 import sys
 
 from .envs.gridworld import MAP_NAMES, GridWorld
+from .provenance import git_commit, machine
 
 
 def _load_maze(args) -> GridWorld:
@@ -37,36 +38,12 @@ METHODS = ("erl", "laprep", "allo")
 ENVS = (*MAP_NAMES, "pointmaze", "antmaze")
 
 
-def git_commit() -> tuple[str | None, bool]:
-    """(``git rev-parse HEAD`` of the package's repository or None, whether the package has uncommitted changes)."""
-    import subprocess
-    from pathlib import Path
-
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=here).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(here)], capture_output=True,
-                               text=True, check=True, cwd=here).stdout.strip() != ""
-        return head, dirty
-    except (OSError, subprocess.CalledProcessError):
-        return None, False
-
-
 def parse_seed_list(text: str) -> tuple[int, ...]:
     """``--seeds A,B,..`` as a tuple of integers (a one-line error otherwise)."""
     try:
         return tuple(int(x) for x in text.split(","))
     except ValueError:
         raise ValueError(f"--seeds takes comma-separated integers, got {text!r}") from None
-
-
-def machine() -> dict:
-    import os
-    import platform
-
-    return dict(platform=platform.platform(), processor=platform.machine(), cores=os.cpu_count(),
-                python=platform.python_version())
 
 
 def cmd_train(args) -> int:

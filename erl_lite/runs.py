@@ -36,7 +36,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from . import __version__
+from .version import __version__
 from .config import identity, to_dict
 
 COMPLETE = "COMPLETE"  # marker file written last inside a finished run
@@ -55,7 +55,7 @@ def default_root() -> Path:
 # config, which the key holds, and calls the trainers), the chapters' run specs (a spec is a config
 # too) and where a run trains (executors: a run's result does not depend on it). Everything else counts.
 NOT_FINGERPRINTED = ("__main__.py", "data", "executors.py", "figures", "progression.py", "pytest_plugin.py",
-                     "records.py", "scoreboard.py", "statements.py", "widgets.py",
+                     "provenance.py", "records.py", "scoreboard.py", "statements.py", "widgets.py",
                      # the verdicts: computed from stored runs when a chapter runs, never stored themselves
                      "evaluate/fig3.py", "evaluate/fig9_fig10.py", "evaluate/main_checks.py",
                      "evaluate/stability.py", "evaluate/verdict.py")

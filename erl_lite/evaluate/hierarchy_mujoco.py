@@ -643,7 +643,7 @@ def run_cli(env: str, budget: str | None, out: str | Path, processes: int, comma
     a segment to ``out/provenance.json``: command, git commit, machine, start, wall time, status."""
     from datetime import datetime, timezone
 
-    from ..__main__ import git_commit, machine
+    from ..provenance import git_commit, machine
     from ..runs import write_json
 
     budget = C.get_budget(budget)

@@ -750,7 +750,7 @@ def get_agent(cfg: SACConfig, phi=None, store: RunStore | None = None, out: Path
             if C.same_run(data["config"], cfg):
                 return data
     if out is not None:
-        from ..__main__ import machine
+        from ..provenance import machine
 
         started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         data = dict(train_agent(cfg, phi, progress=True, checkpoint=checkpoint_dir(cfg)), config=C.to_dict(cfg),
@@ -912,7 +912,7 @@ def run_cli(budget: str | None, out: str | Path, processes: int | None, search_o
     it trained."""
     from datetime import datetime, timezone
 
-    from ..__main__ import git_commit, machine
+    from ..provenance import git_commit, machine
 
     budget = C.get_budget(budget)
     out = Path(out)

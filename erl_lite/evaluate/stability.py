@@ -275,19 +275,19 @@ def _span(seeds) -> str:
     return ", ".join(map(str, seeds))
 
 
-def with_this_build(studies: dict, budget: str) -> dict:
+def with_this_build(studies: dict, records: dict, budget: str) -> dict:
     """``studies`` (:func:`load_verdicts`) with this build's own runs as one more variation, read from the
-    scoreboard's records at ``budget`` (each chapter's per-seed numbers of its main check): keyed
+    scoreboard's ``records`` at ``budget`` (:func:`erl_lite.scoreboard.load_records`: each chapter's
+    per-seed numbers of its main check): keyed
     ``(seeds, kernels)`` like a study file and flagged ``this_build``, in place of a study file of the same
     seeds and kernels (the same runs). Unchanged when no record holds per-seed numbers, or when the study
     files were made at another budget (a smoke build's seconds of training beside the book's runs)."""
-    from ..scoreboard import load_records
     from .main_checks import from_per_seed
 
     if any(d.get("budget") != budget for d in studies.values()):
         return studies
     figures, seeds, kernels = {}, set(), None
-    for rec in load_records(budget).values():
+    for rec in records.values():
         build = rec.get("build")
         if not rec.get("study") or not build:
             continue
