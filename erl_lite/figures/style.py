@@ -137,3 +137,22 @@ def direction_colors(num_directions: int = 8) -> list:
     """One colour per direction of Omega, on a cyclic colour map (angle -> hue)."""
     cmap = plt.get_cmap("hsv")
     return [cmap(k / num_directions) for k in range(num_directions)]
+
+
+def markdown_table(header, rows, title: str | None = None) -> str:
+    """``rows`` (lists of cells) under ``header`` as a Markdown table, with ``title`` in bold above it.
+    A cell's ``*`` is escaped (``V*`` is not emphasis) and its ``|`` written as ``/`` (not a column)."""
+    def cell(x) -> str:
+        return str(x).replace("*", "\\*").replace("|", "/")
+
+    out = [f"**{cell(title)}**", ""] if title else []
+    out += ["| " + " | ".join(map(cell, header)) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(map(cell, row)) + " |" for row in rows]
+    return "\n".join(out)
+
+
+def show_table(header, rows, title: str | None = None) -> None:
+    """Display :func:`markdown_table` in a notebook: the table the chapters show."""
+    from IPython.display import Markdown, display
+
+    display(Markdown(markdown_table(header, rows, title)))
