@@ -44,6 +44,7 @@ import torch
 
 from .. import config as C
 from ..networks import one_torch_thread, tanh
+from .hierarchy import agent_rows, final_values  # the gridworld panels' layout of agents and curves
 
 VARIANTS = ("ours", "dco", "ours-random", "dco-random")
 LABELS = {"ours": "ours: 8 directional skills", "dco": "DCO: 8 covering options",
@@ -674,17 +675,6 @@ def run_cli(env: str, budget: str | None, out: str | Path, processes: int, comma
 
 
 # --- verdicts -------------------------------------------------------------------------------------
-def agent_rows(result: dict, variant: str) -> list[int]:
-    return [i for i, (v, _) in enumerate(result["agents"]) if v == variant]
-
-
-def final_values(result: dict, variant: str, key: str, fraction: float = 0.1) -> np.ndarray:
-    """Per seed, the mean of ``key`` over the last ``fraction`` of the batches."""
-    y = result[key][agent_rows(result, variant)]
-    m = max(1, int(round(fraction * y.shape[1])))
-    return y[:, -m:].mean(1)
-
-
 def verdicts(results: dict, fraction: float = 0.1) -> list[dict]:
     """Per maze, the checks of the gridworld panels (:func:`erl_lite.evaluate.hierarchy.verdicts`):
     ``ours_reaches`` (ours' mean final success >= 0.5) and ``dco_fails`` (DCO's < 0.5 and at least
