@@ -205,16 +205,13 @@ def load_records(budget: str | None = None) -> dict[str, dict]:
     return out
 
 
-def table(budget: str | None = None, own: bool = False) -> str:
-    """The scoreboard of ``budget`` as a Markdown table, one row per claim of :data:`CLAIMS` in the paper's
-    order: the paper's claims, or (``own``) the book's own questions."""
+def _entries(budget: str | None, own: bool) -> list[tuple]:
+    """(claim, verdict mark, seeds and interval, what we measured, where from) of every claim of ``own``."""
     records = load_records(budget)
-    rows = ["| paper | claim | reproduces? | seeds and interval | what we measured | from | chapter |",
-            "|---|---|---|---|---|---|---|"]
+    out = []
     for key, c in CLAIMS.items():
         if c.own != own:
             continue
-        link = f"{{doc}}`{c.title} <{c.chapter}>`" if c.chapter else "none yet"
         if key in records:
             r = records[key]
             verdict, measured = STATUS_MARKS[r["status"]], r["measured"]
@@ -225,9 +222,33 @@ def table(budget: str | None = None, own: bool = False) -> str:
         else:
             verdict, measured = "not recorded", f"execute the chapter at the `{get_budget(budget)}` budget"
             spread = source = ""
-        cells = [c.label, c.claim, f"**{verdict}**", spread, measured, source, link]
+        out.append((c, verdict, spread, measured, source))
+    return out
+
+
+def table(budget: str | None = None, own: bool = False) -> str:
+    """The scoreboard of ``budget`` as a Markdown table to read at a glance, one row per claim of
+    :data:`CLAIMS` in the paper's order (the paper's claims, or with ``own`` the book's own questions): the
+    claim, the verdict and the chapter; what each verdict rests on is :func:`details`."""
+    rows = ["| paper | claim | reproduces? | chapter |", "|---|---|---|---|"]
+    for c, verdict, *_ in _entries(budget, own):
+        link = f"{{doc}}`{c.title} <{c.chapter}>`" if c.chapter else "none yet"
+        cells = [c.label, c.claim, f"**{verdict}**", link]
         rows.append("| " + " | ".join(x.replace("|", "/") for x in cells) + " |")
     return "\n".join(rows)
+
+
+def details(budget: str | None = None, own: bool = False) -> str:
+    """What each verdict of :func:`table` rests on, claim by claim, as Markdown: the numbers measured, the
+    seeds and the interval, and where the numbers come from (this build, or ``results/`` with commit and
+    machine)."""
+    out = []
+    for c, verdict, spread, measured, source in _entries(budget, own):
+        out.append(f"**{c.label}: {verdict}.** {measured}")
+        if spread or source:
+            out.append(f"*Seeds and interval:* {spread or 'not given'}. *From:* {source or 'not given'}.")
+        out.append("")
+    return "\n".join(out)
 
 
 def chapter_results(chapter: str, budget: str | None = None) -> str:

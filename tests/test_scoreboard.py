@@ -31,7 +31,8 @@ def test_record_is_written_per_budget_and_gathered(store):
     assert saved["status"] == "does not reproduce" and saved["chapter"] == "06_progression"
     book = scoreboard.table("book")
     row = next(r for r in book.splitlines() if r.startswith("| Figure 3 |"))
-    assert "**no**" in row and "rank 0.99, 0.97 and 0.60" in row and "<06_progression>" in row
+    assert "**no**" in row and "<06_progression>" in row
+    assert "**Figure 3: no.** rank 0.99, 0.97 and 0.60" in scoreboard.details("book")
     # another budget does not see it
     smoke = scoreboard.table("smoke")
     assert "**not recorded**" in next(r for r in smoke.splitlines() if r.startswith("| Figure 3 |"))
@@ -41,7 +42,9 @@ def test_record_is_written_per_budget_and_gathered(store):
     scoreboard.record("allo", "inconclusive", "cosines", budget="book", seeds="0-2", interval="[0.9, 1.0]")
     assert scoreboard.counts("book") == counts and scoreboard.counts("book", own=True)["inconclusive"] == 1
     row = next(r for r in scoreboard.table("book", own=True).splitlines() if r.startswith("| Baseline: ALLO |"))
-    assert "**inconclusive**" in row and "0-2; [0.9, 1.0]" in row and scoreboard.COMPUTED in row
+    assert "**inconclusive**" in row
+    text = scoreboard.details("book", own=True)
+    assert "*Seeds and interval:* 0-2; [0.9, 1.0]" in text and scoreboard.COMPUTED in text
 
 
 def test_every_claim_has_one_row_and_untested_claims_say_so(store):
@@ -108,6 +111,8 @@ def test_a_stored_study_decides_the_row_and_the_build_follows_it(store, monkeypa
     assert "Figure 3: reproduces" in shown.data and "This build's own seeds: inconclusive. 4 of 5" in shown.data
     assert "Over seeds 0-9 under AVX2 kernels: reproduces; U-maze 18 of 20 seeds" in shown.data
     row = next(r for r in scoreboard.table("book").splitlines() if r.startswith("| Figure 3 |"))
-    assert "**yes**" in row and "`abcdef0`" in row and scoreboard.COMPUTED in row
+    assert "**yes**" in row
+    text = scoreboard.details("book")
+    assert "`abcdef0`" in text and scoreboard.COMPUTED in text
     shown = scoreboard.record("fig9", "inconclusive", "one seed", budget="book", study="fig9")  # no study file
     assert "Figure 9: inconclusive" in shown.data
