@@ -14,6 +14,7 @@ chapters:
   - file: book/10_reward_shaping
   - file: book/10_reward_shaping_continuous
   - file: book/11_skills_vs_options
+  - file: book/11_skills_vs_options_continuous
   - file: book/appendix_antmaze_walking
   - file: book/appendix_laprep_convergence
   - file: book/appendix_stability

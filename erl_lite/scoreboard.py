@@ -84,11 +84,11 @@ CLAIMS: dict[str, Claim] = {
                   "Options do not", "11_skills_vs_options", "Skills against Deep Covering Options"),
     "fig8_pointmaze": Claim("Figure 8 (PointMaze)", "in a continuous U, a high-level policy over our frozen skills "
                             "reaches the goal under a sparse reward, one over Deep Covering Options (DDPG) does not "
-                            "(the paper's panel is AntMaze)", "11_skills_vs_options",
-                            "Skills against Deep Covering Options", own=True),
+                            "(the paper's panel is AntMaze)", "11_skills_vs_options_continuous",
+                            "Skills against options in continuous control", own=True),
     "fig8_antmaze": Claim("Figure 8 (AntMaze)", "a high-level policy over our frozen AntMaze skills reaches the goal "
-                          "under a sparse reward, Deep Covering Options do not", "11_skills_vs_options",
-                          "Skills against Deep Covering Options"),
+                          "under a sparse reward, Deep Covering Options do not", "11_skills_vs_options_continuous",
+                          "Skills against options in continuous control"),
     "fig9": Claim("Figure 9", "without the boredom term (non-uniform prior) exploration stops short and the "
                   "representation stays incomplete", "07_ablations", "Ablations"),
     "fig10": Claim("Figure 10", "without the boredom term (uniform prior) the representation is less "
