@@ -2,7 +2,8 @@
 
     python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000 [--out results/stability]
     ATEN_CPU_CAPABILITY=default python benchmarks/verdict_stability.py --maze fourrooms --seeds 0-9 --updates 7000
-    python benchmarks/verdict_stability.py --verdicts all --seeds 5-9 [--figures fig4,fig5]
+    python benchmarks/verdict_stability.py --verdicts all --seeds 5-9    (or --verdicts fig4,fig5)
+    python benchmarks/verdict_stability.py --fig3-from-histories
 
 ``--fig3-from-histories``: Figure 3's entry of the verdicts files for seeds 0-4 and 5-9 under every
 kernels of the ``<maze>-<kernels>.json`` history files, read at each maze's book budget instead of
@@ -13,7 +14,8 @@ already computed is kept.
 the chapters call) computed with ``--seeds`` at the book budget, each figure's runs from the run store
 (trained if missing: point ``ERL_RUN_DIR`` at a store of their own), stored figure by figure in
 ``--out/verdicts-seeds-<first>-<last>-<kernels>.json`` (a figure already there is kept, so a stopped
-study goes on where it stopped); :func:`erl_lite.evaluate.stability.verdict_table` compares the files.
+study goes on where it stopped); :func:`erl_lite.evaluate.stability.verdict_agreement` compares the
+files and :func:`erl_lite.evaluate.stability.study_verdict` pools them.
 
 Trains Algorithm 1's default run of ``--maze`` (the book's settings, non-uniform prior) for ``--updates``
 updates, every seed of ``--seeds`` together (:func:`erl_lite.experiments.train_together`), and stores each
@@ -31,16 +33,16 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-import torch
 
 from erl_lite import config as C
+from erl_lite import runs
 from erl_lite.evaluate.main_checks import FIGURES
 from erl_lite.experiments import PRESETS, train_together
+from erl_lite.provenance import git_commit
 from erl_lite.runs import write_json
 
 KEYS = ("update", "dynamics_rank", "reach")
@@ -55,9 +57,8 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def provenance(argv) -> dict:
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    dirty = bool(subprocess.run(["git", "status", "--porcelain", "erl_lite"], capture_output=True,
-                                text=True).stdout.strip())
+    """The command, the package's commit (and whether it had uncommitted changes) and the machine."""
+    commit, dirty = git_commit()
     return dict(command="python benchmarks/verdict_stability.py " + " ".join(argv or __import__("sys").argv[1:]),
                 git_commit=commit, uncommitted_package_changes=dirty,
                 machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
@@ -100,16 +101,15 @@ def fig3_from_histories(args, argv) -> int:
 def verdicts(args, argv) -> int:
     """The ``--verdicts`` study: each figure's main check on ``--seeds``, stored as it finishes."""
     from erl_lite.evaluate.main_checks import compute
-    from erl_lite.runs import kernels
 
     figures = FIGURES if args.verdicts == "all" else tuple(args.verdicts.split(","))
     unknown = [f for f in figures if f not in FIGURES]
     if unknown:
         raise SystemExit(f"unknown figure(s) {', '.join(unknown)}; choose from {', '.join(FIGURES)}")
     seeds = parse_seeds(args.seeds)
-    path = Path(args.out) / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{kernels().lower()}.json"
+    path = Path(args.out) / f"verdicts-seeds-{seeds[0]}-{seeds[-1]}-{runs.kernels().lower()}.json"
     data = json.loads(path.read_text()) if path.is_file() else dict(
-        seeds=seeds, kernels=kernels(), aten_cpu_capability=os.environ.get("ATEN_CPU_CAPABILITY", ""),
+        seeds=seeds, kernels=runs.kernels(), aten_cpu_capability=os.environ.get("ATEN_CPU_CAPABILITY", ""),
         budget=C.get_budget(), figures={})
     if data["seeds"] != seeds:
         raise SystemExit(f"{path} holds seeds {data['seeds']}, not {seeds}")
@@ -151,14 +151,13 @@ def main(argv=None) -> int:
     if args.maze is None:
         parser.error("--maze is required unless --report")
     seeds = parse_seeds(args.seeds)
-    kernels = torch.backends.cpu.get_cpu_capability()
+    kernels = runs.kernels()
     base = PRESETS["erl"](args.maze, "book", prior="nonuniform", seed=0)
     cfgs = [C.replace(base, seed=s, num_updates=args.updates, log_every=50) for s in seeds]
     started = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     t0 = time.perf_counter()
     results = train_together(["erl"] * len(cfgs), cfgs, progress=True)
     wall = time.perf_counter() - t0
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{args.maze}-{kernels.lower()}.json"
@@ -166,8 +165,7 @@ def main(argv=None) -> int:
         maze=args.maze, kernels=kernels, aten_cpu_capability=os.environ.get("ATEN_CPU_CAPABILITY", ""),
         updates=args.updates, config=C.to_dict(base), seeds=seeds,
         histories={str(s): {k: [row[k] for row in r["history"]] for k in KEYS} for s, r in zip(seeds, results)},
-        command="python benchmarks/verdict_stability.py " + " ".join(argv or __import__("sys").argv[1:]),
-        git_commit=commit, machine=f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}",
+        **provenance(argv),
         started_utc=started, wall_s=round(wall, 1)))
     print(f"wrote {path} ({wall:.0f} s)")
     return 0

@@ -20,7 +20,7 @@ takes the numbers its chapter computes and returns ``(class, {check: Verdict})``
 
 A claim needs every check (:func:`erl_lite.evaluate.verdict.all_of`). :func:`compute` trains (or reads
 from the run store) what a figure needs for any seeds, so the stability study
-(``benchmarks/verdict_stability.py verdicts``) runs the chapters' checks on seeds 5-9 or under other
+(``benchmarks/verdict_stability.py --verdicts``) runs the chapters' checks on seeds 5-9 or under other
 CPU kernels.
 """
 from __future__ import annotations
